@@ -1,0 +1,1 @@
+"""Analyses shared by the experiments (linear-systems facts, error metrics)."""

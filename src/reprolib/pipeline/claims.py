@@ -1,0 +1,87 @@
+"""Claims of the three reports, with verdicts computed from the pipeline's metrics.
+
+The registry ``data/claims/registry.csv`` holds one row per claim:
+
+``id, report, section, claim, metric, paper_value, results, rule, partly_rule, issue``
+
+``results`` names a metrics file ``reports/metrics/<results>.json`` written by a stage; ``metric`` is
+the number from it shown as "our value"; ``rule`` and ``partly_rule`` are expressions over the
+names in that file (evaluated by simpleeval: comparisons, arithmetic, ``and``/``or``, ``abs``,
+``min``, ``max``, ``log10``). The verdict is
+
+- ``not yet run``     -- no results file or no rule yet,
+- ``reproduced``      -- ``rule`` is true,
+- ``partly``          -- ``rule`` is false and ``partly_rule`` is true,
+- ``not reproduced``  -- both are false.
+
+Verdicts are never typed in: they follow from the data and the rule written beside the claim.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pandas as pd
+from simpleeval import EvalWithCompoundTypes
+
+VERDICTS = ("reproduced", "partly", "not reproduced", "not yet run")
+REGISTRY_COLUMNS = ["id", "report", "section", "claim", "metric", "paper_value", "results", "rule", "partly_rule", "issue"]
+_FUNCTIONS = {"abs": abs, "min": min, "max": max, "log10": math.log10, "isfinite": math.isfinite}
+
+
+class ClaimError(ValueError):
+    """A claim's rule cannot be evaluated (bad expression or a metric the results file lacks)."""
+
+
+def load_registry(path: Path | str) -> pd.DataFrame:
+    reg = pd.read_csv(path, dtype=str, keep_default_na=False)
+    missing = [c for c in REGISTRY_COLUMNS if c not in reg.columns]
+    if missing:
+        raise ClaimError(f"{path}: missing columns {missing}; expected {REGISTRY_COLUMNS}")
+    duplicated = reg["id"][reg["id"].duplicated()].tolist()
+    if duplicated:
+        raise ClaimError(f"{path}: duplicated claim ids {duplicated}")
+    return reg[REGISTRY_COLUMNS]
+
+
+def _load_metrics(path: Path) -> dict:
+    values = json.loads(path.read_text())
+    # non-finite numbers are stored as strings by artifacts.write_json
+    return {k: float(v) if v in ("inf", "-inf", "nan") else v for k, v in values.items()}
+
+
+def evaluate_rule(rule: str, names: dict, claim_id: str = "?") -> bool:
+    try:
+        return bool(EvalWithCompoundTypes(names=names, functions=_FUNCTIONS).eval(rule))
+    except Exception as err:  # simpleeval raises several types; report them all the same way
+        raise ClaimError(
+            f"claim {claim_id}: cannot evaluate rule {rule!r}: {err}; available metrics: {sorted(names)}"
+        ) from err
+
+
+def verdict(row, metrics_dir: Path) -> tuple[str, object]:
+    """(verdict, our value) of one registry row."""
+    if not row["results"] or not row["rule"]:
+        return "not yet run", ""
+    path = Path(metrics_dir) / f"{row['results']}.json"
+    if not path.exists():
+        return "not yet run", ""
+    names = _load_metrics(path)
+    if row["metric"] not in names:
+        raise ClaimError(f"claim {row['id']}: metric {row['metric']!r} not in {path}; available: {sorted(names)}")
+    ours = names[row["metric"]]
+    if evaluate_rule(row["rule"], names, row["id"]):
+        return "reproduced", ours
+    if row["partly_rule"] and evaluate_rule(row["partly_rule"], names, row["id"]):
+        return "partly", ours
+    return "not reproduced", ours
+
+
+def evaluate_claims(registry: pd.DataFrame, metrics_dir: Path | str) -> pd.DataFrame:
+    """The registry with two columns added: ``our_value`` and the computed ``verdict``."""
+    results = [verdict(row, Path(metrics_dir)) for _, row in registry.iterrows()]
+    out = registry.copy()
+    out["our_value"] = [ours for _, ours in results]
+    out["verdict"] = [v for v, _ in results]
+    return out[["id", "report", "section", "claim", "metric", "paper_value", "our_value", "verdict", "rule", "partly_rule", "results", "issue"]]

@@ -1,0 +1,59 @@
+"""Provenance: what produced an artifact (notebook, parameters, git commit, seed, time, versions)."""
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import importlib.metadata
+import platform
+import subprocess
+from pathlib import Path
+
+# Libraries whose versions are recorded with every artifact.
+TRACKED_LIBRARIES = (
+    "reprolib", "numpy", "scipy", "pandas", "torch", "gymnasium", "cma", "pybullet",
+    "matplotlib", "stable-baselines3", "torch-geometric", "papermill",
+)
+
+
+def git_commit(root: Path | str = ".") -> dict:
+    """The commit of the working tree at ``root`` and whether tracked files differ from it."""
+    def git(*args):
+        return subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, check=False)
+
+    head = git("rev-parse", "HEAD")
+    if head.returncode != 0:
+        return {"commit": None, "dirty": None}
+    dirty = git("status", "--porcelain", "--untracked-files=no").stdout.strip() != ""
+    return {"commit": head.stdout.strip(), "dirty": dirty}
+
+
+def library_versions() -> dict:
+    versions = {"python": platform.python_version()}
+    for name in TRACKED_LIBRARIES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def machine() -> str:
+    import os
+
+    return f"{platform.machine()} {platform.processor() or platform.system()}, {os.cpu_count()} CPUs"
+
+
+def provenance_record(notebook: str, params, seed: int | None, wall_time_s: float, root: Path | str = ".") -> dict:
+    """One JSON-able record; ``params`` is a dataclass (or dict) of the run's parameters."""
+    if dataclasses.is_dataclass(params):
+        params = dataclasses.asdict(params)
+    return {
+        "notebook": notebook,
+        "parameters": params,
+        "seed": seed,
+        "git": git_commit(root),
+        "wall_time_s": round(wall_time_s, 3),
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "machine": machine(),
+        "libraries": library_versions(),
+    }

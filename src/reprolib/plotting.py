@@ -1,0 +1,62 @@
+"""Shared figure helpers: clean matplotlib with labelled axes and units."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+ZERO_MARKERS = {"u->x": ("o", "tab:blue"), "u->theta": ("s", "tab:green")}
+
+
+def pole_zero_map(ax, table: pd.DataFrame, system: str, title: str, zoom: float = 0.1):
+    """Poles (x) and per-channel zeros (o, s) of one system from a pole/zero table, with the unit
+    circle, and an inset magnifying ``1 +- zoom`` where a sampled system's poles crowd."""
+    _pole_zero_points(ax, table, system)
+    ax.set_aspect("equal")
+    ax.set_xlabel("real axis")
+    ax.set_ylabel("imaginary axis")
+    ax.set_title(title)
+    ax.legend(loc="lower left", fontsize=8)
+    inset = ax.inset_axes([0.55, 0.55, 0.42, 0.42])
+    _pole_zero_points(inset, table, system)
+    inset.set_xlim(1 - zoom, 1 + zoom)
+    inset.set_ylim(-zoom, zoom)
+    inset.set_aspect("equal")
+    inset.tick_params(labelsize=7)
+    inset.set_title("zoom on z = 1", fontsize=8)
+    return ax
+
+
+def _pole_zero_points(ax, table: pd.DataFrame, system: str):
+    phi = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(phi), np.sin(phi), color="0.6", lw=1, ls="--", label="unit circle")
+    rows = table[table.system == system]
+    poles = rows[rows.type == "pole"]
+    ax.scatter(poles.real, poles.imag, marker="x", s=80, color="tab:red", zorder=3, label="poles")
+    for channel, (marker, color) in ZERO_MARKERS.items():
+        zeros = rows[(rows.type == "zero") & (rows.channel == channel)]
+        ax.scatter(zeros.real, zeros.imag, marker=marker, s=70, facecolors="none", edgecolors=color,
+                   zorder=3, label=f"zeros {channel}")
+    ax.axhline(0, color="0.85", lw=0.8, zorder=0)
+    ax.axvline(0, color="0.85", lw=0.8, zorder=0)
+
+
+def cartpole_states(axes, t_s, states, forces=None):
+    """Two panels: position and angle (top), velocities (bottom); optional force on a twin axis."""
+    top, bottom = axes
+    top.plot(t_s, states[:, 0], label="cart position x (m)")
+    top.plot(t_s, states[:, 2], label="pole angle theta (rad)")
+    bottom.plot(t_s, states[:, 1], label="cart velocity (m/s)")
+    bottom.plot(t_s, states[:, 3], label="pole angular velocity (rad/s)")
+    if forces is not None:
+        twin = bottom.twinx()
+        twin.plot(t_s[:-1], forces, color="0.5", lw=0.8, ls=":", label="force u (N)")
+        twin.set_ylabel("force u (N)")
+        twin.legend(loc="lower right", fontsize=8)
+    for ax in axes:
+        ax.axhline(0, color="0.8", lw=0.8)
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+    top.set_ylabel("position (m), angle (rad)")
+    bottom.set_ylabel("velocity (m/s, rad/s)")
+    bottom.set_xlabel("time (s)")
+    return axes

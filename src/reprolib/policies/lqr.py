@@ -1,0 +1,28 @@
+"""LQR state feedback (R1 eq. 17-20): ``u = -K s`` with ``K = R^-1 B' P`` and P from the CARE."""
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from ..envs.cartpole import Q_LQR, R_LQR
+
+
+def lqr_gain(A, B, Q=Q_LQR, R=R_LQR) -> np.ndarray:
+    """Gain ``K`` (shape n_inputs x n_states) of the continuous-time infinite-horizon LQR.
+
+    Solves eq. 20 ``0 = A'P + PA - PB R^-1 B'P + Q`` with SciPy, then eq. 19. Defaults are R1's
+    cartpole weights Q = diag(.5, .05, 1, .05), R = 1.
+    """
+    A, B = np.atleast_2d(A), np.atleast_2d(B)
+    Q, R = np.atleast_2d(Q), np.atleast_2d(R)
+    n, k = B.shape
+    if A.shape != (n, n) or Q.shape != (n, n) or R.shape != (k, k):
+        raise ValueError(f"shape mismatch: A {A.shape}, B {B.shape}, Q {Q.shape}, R {R.shape}")
+    P = scipy.linalg.solve_continuous_are(A, B, Q, R)
+    return np.linalg.solve(R, B.T @ P)
+
+
+def lqr_action(state, K) -> np.ndarray:
+    """Eq. 18 ``u = -K s`` for states ``(..., n)``; returns ``(...)`` for one input, else ``(..., k)``."""
+    u = -np.asarray(state, dtype=float) @ np.asarray(K, dtype=float).T
+    return u[..., 0] if u.shape[-1] == 1 else u
