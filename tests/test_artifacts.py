@@ -1,0 +1,60 @@
+"""Atomic artifact writing, provenance sidecars, non-finite numbers in JSON."""
+import json
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+
+from reprolib.pipeline import Run, atomic_path, write_json
+from reprolib.pipeline.artifacts import stage_name
+
+
+def test_atomic_path_leaves_nothing_when_the_writer_fails(tmp_path):
+    target = tmp_path / "sub" / "table.csv"
+    with pytest.raises(RuntimeError):
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("interrupted")
+    assert not target.exists() and list(target.parent.iterdir()) == []
+
+
+def test_atomic_path_keeps_the_old_file_until_the_new_one_is_complete(tmp_path):
+    target = tmp_path / "a.txt"
+    target.write_text("old")
+    with pytest.raises(RuntimeError):
+        with atomic_path(target) as tmp:
+            tmp.write_text("new but incomplete")
+            raise RuntimeError
+    assert target.read_text() == "old"
+
+
+def test_run_writes_named_artifacts_with_provenance(tmp_path):
+    run = Run("notebooks/r1/10_cartpole_lqr.ipynb", {"seed": 7}, seed=7, root=tmp_path)
+    run.table(pd.DataFrame({"a": [1.0, 2.5]}), "r1_test_table", caption="cap")
+    fig, ax = plt.subplots()
+    ax.plot([0, 1])
+    run.figure(fig, "r1_fig99_test", caption="a figure")
+    run.metrics({"x": 1.5, "diverged": float("inf")})
+    run.arrays("r1/test", states=np.zeros((2, 3)))
+    assert (tmp_path / "reports/tables/r1_test_table.csv").read_text() == "a\n1\n2.5\n"
+    assert (tmp_path / "reports/tables/r1_test_table.md").exists()
+    assert (tmp_path / "reports/figures/r1_fig99_test.png").read_bytes()[:4] == b"\x89PNG"
+    metrics = json.loads((tmp_path / "reports/metrics/r1_10_cartpole_lqr.json").read_text())
+    assert metrics == {"x": 1.5, "diverged": "inf"}
+    assert np.load(tmp_path / "data/r1/test.npz")["states"].shape == (2, 3)
+    prov = json.loads((tmp_path / "reports/tables/r1_test_table.csv.prov.json").read_text())
+    assert prov["notebook"] == "notebooks/r1/10_cartpole_lqr.ipynb" and prov["seed"] == 7
+    assert prov["parameters"] == {"seed": 7} and prov["caption"] == "cap"
+    assert {"commit", "dirty"} <= set(prov["git"]) and prov["libraries"]["numpy"] == np.__version__
+    assert prov["wall_time_s"] >= 0
+    assert len(run.written) == 4
+
+
+def test_json_writer_keeps_non_finite_values_as_strings(tmp_path):
+    path = write_json(tmp_path / "m.json", {"a": float("nan"), "b": [float("-inf"), 1.0], "c": np.float32(2)})
+    assert json.loads(path.read_text()) == {"a": "nan", "b": ["-inf", 1.0], "c": 2.0}
+
+
+def test_stage_name():
+    assert stage_name("notebooks/r3/20_a3c_car.ipynb") == "r3_20_a3c_car"
