@@ -97,7 +97,7 @@ class Run:
         return self.root / relative
 
     def _stamp(self, path: Path, **extra) -> Path:
-        record = provenance_record(self.notebook, self.params, self.seed, time.perf_counter() - self.started, self.root)
+        record = provenance_record(self.notebook, self.params, self.seed, time.perf_counter() - self.started)
         record.update(extra)
         write_json(path.with_name(path.name + ".prov.json"), record)
         self.written.append(path)

@@ -28,7 +28,7 @@ def write_benchmark(name: str, metric: str, value: float, baseline: float, goal:
     record = {
         "name": name, "metric": metric, "value": value, "baseline": baseline, "ratio": ratio,
         "goal": goal, "goal_met": bool(ratio >= goal), "machine": machine(),
-        "date": _dt.date.today().isoformat(), "git": git_commit(root), "libraries": library_versions(),
+        "date": _dt.date.today().isoformat(), "git": git_commit(), "libraries": library_versions(),
         **details,
     }
     return write_json(Path(root) / BENCHMARKS / f"{name}.json", record)

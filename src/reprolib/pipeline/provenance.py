@@ -15,15 +15,23 @@ TRACKED_LIBRARIES = (
 )
 
 
-def git_commit(root: Path | str = ".") -> dict:
-    """The commit of the working tree at ``root`` and whether tracked files differ from it."""
+# What "dirty" looks at: the inputs of the pipeline, not its outputs (which a running stage rewrites).
+SOURCE_PATHS = ("src", "notebooks", "benchmarks", "params.yaml", "dvc.yaml", "pyproject.toml", "requirements.lock")
+
+
+# The checkout this reprolib was imported from (src/reprolib/pipeline/provenance.py -> project root).
+PROJECT_ROOT = Path(__file__).resolve().parents[3]
+
+
+def git_commit(root: Path | str = PROJECT_ROOT) -> dict:
+    """The commit of the working tree at ``root`` and whether its tracked sources differ from it."""
     def git(*args):
         return subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, check=False)
 
     head = git("rev-parse", "HEAD")
     if head.returncode != 0:
         return {"commit": None, "dirty": None}
-    dirty = git("status", "--porcelain", "--untracked-files=no").stdout.strip() != ""
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", *SOURCE_PATHS).stdout.strip() != ""
     return {"commit": head.stdout.strip(), "dirty": dirty}
 
 
@@ -43,7 +51,7 @@ def machine() -> str:
     return f"{platform.machine()} {platform.processor() or platform.system()}, {os.cpu_count()} CPUs"
 
 
-def provenance_record(notebook: str, params, seed: int | None, wall_time_s: float, root: Path | str = ".") -> dict:
+def provenance_record(notebook: str, params, seed: int | None, wall_time_s: float) -> dict:
     """One JSON-able record; ``params`` is a dataclass (or dict) of the run's parameters."""
     if dataclasses.is_dataclass(params):
         params = dataclasses.asdict(params)
@@ -51,7 +59,7 @@ def provenance_record(notebook: str, params, seed: int | None, wall_time_s: floa
         "notebook": notebook,
         "parameters": params,
         "seed": seed,
-        "git": git_commit(root),
+        "git": git_commit(),
         "wall_time_s": round(wall_time_s, 3),
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": machine(),
