@@ -61,6 +61,11 @@ def _caption(artifact: Path) -> str:
     return record.get("caption") or ""
 
 
+def _short(value) -> str:
+    """Numbers to 4 significant digits for display (claims.csv keeps the full value)."""
+    return f"{value:.4g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+
+
 def _md(df: pd.DataFrame) -> str:
     return df.to_markdown(index=False, disable_numparse=True) if len(df) else "_(empty)_"
 
@@ -103,8 +108,9 @@ def build_report(root: Path | str = ".") -> str:
             for fig in figures:
                 out += [f"**{fig.stem}**: {_caption(fig)}", "", f"![{fig.stem}](figures/{fig.name})", ""]
         out += ["### Claims", ""]
-        cols = ["id", "section", "claim", "paper_value", "our_value", "verdict", "rule"]
-        out += [_md(claims.loc[claims["report"] == prefix.upper(), cols]), ""]
+        cols = ["id", "section", "claim", "paper_value", "our_value", "verdict", "rule", "partly_rule"]
+        shown_claims = claims.loc[claims["report"] == prefix.upper(), cols].assign(our_value=lambda d: d.our_value.map(_short))
+        out += [_md(shown_claims), ""]
 
     out += ["## Benchmarks", ""]
     rows = [json.loads(p.read_text()) for p in sorted((root / BENCHMARKS).glob("*.json"))]
