@@ -1,0 +1,260 @@
+"""One-step dynamics model of R1 section 6.1: an MLP ``(s_t, a_t) -> s_{t+1} - s_t``, rolled out by
+feeding each prediction back (compounding error). Also the pieces both R1 models share: dataset
+checks, the MLP, seeded training with a divergence check.
+
+Dataset (dict of arrays, SI units as in :mod:`reprolib.envs.cartpole`)
+------------------------------------------------------------------------
+``theta (n, P)`` policy parameters, ``initial_states (n, 4)`` (= ``states[:, 0]``),
+``states (n, T+1, 4)`` = s_0..s_T, ``actions (n, T)`` forces in N. The one-step model uses
+``states`` and ``actions`` only.
+
+Model (anchor: mbrl-lib's deterministic variant)
+-----------------------------------------------
+Inputs ``[s_t, a_t]`` (5 features) and targets ``s_{t+1} - s_t`` (4) are z-scored with statistics of
+the training transitions; MSE loss in the normalised target space; Adam on shuffled minibatches.
+Default 2 hidden layers of 200 ReLU units, 60 epochs of batch 256 (about 6k Adam steps on R1's
+100 x 250 transitions). Weights are float32; rollouts accumulate the state in float64 and add the
+predicted delta, so an exact delta reproduces the data to float64 round-off.
+
+Determinism: :func:`train_one_step` seeds weight init (``torch.manual_seed`` inside a forked RNG
+scope, so the global torch RNG is untouched) and minibatch order (a ``torch.Generator``), and runs
+with ``config.num_threads`` torch threads (default 1, restored afterwards): same seed and thread
+count give bitwise-identical weights on one machine/torch build.
+
+Divergence: a non-finite training loss (or non-finite weights at the end) raises
+:class:`TrainingDiverged` naming epoch and step. Rollouts never clip or stop: once a prediction
+overflows, inf/NaN is kept in the returned states (float32 weights overflow near 3.4e38).
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+from typing import Callable, Protocol
+
+import numpy as np
+import torch
+from torch import nn
+
+from .normalize import Standardizer
+
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "silu": nn.SiLU}
+STATE_DIM = 4
+
+
+class TrainingDiverged(RuntimeError):
+    """The training loss (or a weight) became inf/NaN."""
+
+
+def check_dataset(dataset: dict, need: tuple[str, ...]) -> dict:
+    """Validate the R1 dataset dict and return the ``need``-ed arrays as float64 NumPy arrays.
+
+    Checks shapes (``states (n, T+1, 4)``, ``actions (n, T)``, ``theta (n, P)``,
+    ``initial_states (n, 4)`` equal to ``states[:, 0]``) and that every array is finite.
+    """
+    allowed = ("states", "actions", "theta", "initial_states")
+    unknown = [k for k in need if k not in allowed]
+    if unknown:
+        raise ValueError(f"unknown dataset keys {unknown}; allowed: {', '.join(allowed)}")
+    missing = [k for k in set(need) | {"states"} if k not in dataset]
+    if missing:
+        raise KeyError(f"dataset lacks {sorted(missing)}; it has {sorted(dataset)}")
+    out = {k: np.asarray(dataset[k], dtype=float) for k in set(need) | {"states"}}
+    states = out["states"]
+    if states.ndim != 3 or states.shape[2] != STATE_DIM or states.shape[1] < 2 or states.shape[0] < 1:
+        raise ValueError(f"states must be (n >= 1, T+1 >= 2, {STATE_DIM}), got {states.shape}")
+    n, T = states.shape[0], states.shape[1] - 1
+    expected = {"actions": (n, T), "initial_states": (n, STATE_DIM)}
+    for key, arr in out.items():
+        if key in expected and arr.shape != expected[key]:
+            raise ValueError(f"{key} must be {expected[key]} to match states {states.shape}, got {arr.shape}")
+        if key == "theta" and (arr.ndim != 2 or arr.shape[0] != n):
+            raise ValueError(f"theta must be (n={n}, P), got {arr.shape}")
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            raise ValueError(f"dataset[{key!r}] has {int(bad.sum())} non-finite values")
+    if "initial_states" in out and not np.array_equal(out["initial_states"], states[:, 0]):
+        raise ValueError("initial_states differs from states[:, 0]")
+    return {k: out[k] for k in need}
+
+
+class MLP(nn.Module):
+    """Fully connected net ``in_dim -> hidden... -> out_dim`` with an activation after each hidden layer."""
+
+    def __init__(self, in_dim: int, out_dim: int, hidden: tuple[int, ...], activation: str = "relu"):
+        super().__init__()
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"unknown activation {activation!r}; allowed: {', '.join(ACTIVATIONS)}")
+        if any(h < 1 for h in hidden):
+            raise ValueError(f"hidden sizes must be >= 1, got {hidden}")
+        layers, d = [], in_dim
+        for h in hidden:
+            layers += [nn.Linear(d, h), ACTIVATIONS[activation]()]
+            d = h
+        layers.append(nn.Linear(d, out_dim))
+        self.layers = nn.Sequential(*layers)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.layers(x)
+
+
+@contextlib.contextmanager
+def seeded_torch(seed: int, num_threads: int | None):
+    """Scope: torch's global RNG seeded with ``seed`` (restored on exit) and ``num_threads`` threads."""
+    old_threads = torch.get_num_threads()
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        if num_threads is not None:
+            torch.set_num_threads(num_threads)
+        try:
+            yield
+        finally:
+            torch.set_num_threads(old_threads)
+
+
+def check_training_config(config) -> None:
+    """Shared checks of the optimiser fields of a model config."""
+    if not config.lr > 0:
+        raise ValueError(f"lr must be > 0, got {config.lr}")
+    if config.epochs < 1 or config.batch_size < 1:
+        raise ValueError(f"epochs and batch_size must be >= 1, got {config.epochs}, {config.batch_size}")
+    if config.weight_decay < 0:
+        raise ValueError(f"weight_decay must be >= 0, got {config.weight_decay}")
+    if config.num_threads is not None and config.num_threads < 1:
+        raise ValueError(f"num_threads must be >= 1 or None, got {config.num_threads}")
+
+
+def fit_regression(net: nn.Module, X: torch.Tensor, Y: torch.Tensor, config, generator: torch.Generator,
+                   label: str) -> list[float]:
+    """Adam on shuffled minibatches of MSE(net(X), Y); returns the per-epoch mean training loss.
+
+    Raises :class:`TrainingDiverged` at the first non-finite minibatch loss, or if any weight is
+    non-finite after the last step.
+    """
+    opt = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    n, losses = X.shape[0], []
+    net.train()
+    for epoch in range(config.epochs):
+        perm, total = torch.randperm(n, generator=generator), 0.0
+        for step, start in enumerate(range(0, n, config.batch_size)):
+            idx = perm[start:start + config.batch_size]
+            loss = torch.mean((net(X[idx]) - Y[idx]) ** 2)
+            value = loss.item()
+            if not np.isfinite(value):
+                raise TrainingDiverged(f"{label}: training loss is {value} at epoch {epoch}, step {step} "
+                                       f"(lr={config.lr}); lower the learning rate or check the data")
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            total += value * idx.numel()
+        losses.append(total / n)
+    for name, p in net.named_parameters():
+        if not torch.isfinite(p).all():
+            raise TrainingDiverged(f"{label}: weight {name} is non-finite after epoch {config.epochs - 1} "
+                                   f"(lr={config.lr})")
+    net.eval()
+    return losses
+
+
+@dataclasses.dataclass(frozen=True)
+class OneStepConfig:
+    """Architecture and optimiser of the one-step model (defaults as in the module docstring)."""
+
+    hidden: tuple[int, ...] = (200, 200)
+    activation: str = "relu"
+    lr: float = 1e-3
+    epochs: int = 60
+    batch_size: int = 256
+    weight_decay: float = 0.0
+    num_threads: int | None = 1     # torch threads while training; None keeps the current setting
+
+    def __post_init__(self):
+        check_training_config(self)
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"unknown activation {self.activation!r}; allowed: {', '.join(ACTIVATIONS)}")
+
+
+class DeltaModel(Protocol):
+    """Anything with ``predict_delta(states (N, 4), actions (N,)) -> (N, 4)`` in raw units (float64 tensors)."""
+
+    def predict_delta(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor: ...
+
+
+class OneStepModel(nn.Module):
+    """MLP on z-scored ``[s_t, a_t]`` predicting the z-scored delta ``s_{t+1} - s_t``."""
+
+    def __init__(self, config: OneStepConfig, in_scaler: Standardizer, out_scaler: Standardizer):
+        super().__init__()
+        self.config, self.in_scaler, self.out_scaler = config, in_scaler, out_scaler
+        self.net = MLP(STATE_DIM + 1, STATE_DIM, config.hidden, config.activation)
+        self.train_losses: list[float] = []  # per-epoch mean loss, normalised target units
+
+    def predict_delta(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Raw ``s_{t+1} - s_t`` for raw ``states (N, 4)`` and forces ``actions (N,)`` (float64 out)."""
+        dtype = next(self.net.parameters()).dtype
+        x = torch.cat([states, actions.reshape(-1, 1)], dim=1).to(torch.float64)
+        with torch.no_grad():
+            z = self.net(self.in_scaler.transform(x).to(dtype))
+        return self.out_scaler.inverse(z.to(torch.float64))
+
+
+def train_one_step(dataset: dict, config: OneStepConfig = OneStepConfig(), seed: int = 0) -> OneStepModel:
+    """Fit a :class:`OneStepModel` on every transition ``(s_t, a_t, s_{t+1})`` of ``dataset``."""
+    data = check_dataset(dataset, ("states", "actions"))
+    s, a = data["states"], data["actions"]
+    x = np.concatenate([s[:, :-1].reshape(-1, STATE_DIM), a.reshape(-1, 1)], axis=1)
+    y = (s[:, 1:] - s[:, :-1]).reshape(-1, STATE_DIM)
+    in_scaler, out_scaler = Standardizer().fit(x), Standardizer().fit(y)
+    X = torch.as_tensor(in_scaler.transform(x), dtype=torch.float32)
+    Y = torch.as_tensor(out_scaler.transform(y), dtype=torch.float32)
+    with seeded_torch(seed, config.num_threads):
+        model = OneStepModel(config, in_scaler, out_scaler)
+        gen = torch.Generator().manual_seed(seed)
+        model.train_losses = fit_regression(model.net, X, Y, config, gen, "one-step model")
+    return model
+
+
+def _initial_states(s0) -> torch.Tensor:
+    s = torch.as_tensor(np.asarray(s0, dtype=float))
+    if s.ndim != 2 or s.shape[1] != STATE_DIM:
+        raise ValueError(f"s0 must be (N, {STATE_DIM}), got {tuple(s.shape)}")
+    return s
+
+
+def rollout_open_loop(model: DeltaModel, s0, actions) -> np.ndarray:
+    """Feed predictions back under the logged forces: ``s0 (N, 4)``, ``actions (N, T)`` -> ``(N, T+1, 4)``.
+
+    Slot 0 holds ``s0``; inf/NaN from a diverging model stay in the output.
+    """
+    s = _initial_states(s0)
+    a = torch.as_tensor(np.asarray(actions, dtype=float))
+    if a.ndim != 2 or a.shape[0] != s.shape[0]:
+        raise ValueError(f"actions must be (N={s.shape[0]}, T), got {tuple(a.shape)}")
+    out = torch.empty((s.shape[0], a.shape[1] + 1, STATE_DIM), dtype=torch.float64)
+    out[:, 0] = s
+    for t in range(a.shape[1]):
+        out[:, t + 1] = out[:, t] + model.predict_delta(out[:, t], a[:, t])
+    return out.numpy()
+
+
+def rollout_closed_loop(model: DeltaModel, s0, policy: Callable[[np.ndarray], np.ndarray],
+                        horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """Roll the model with ``policy`` (states ``(N, 4)`` -> forces ``(N,)``, NumPy) in the loop.
+
+    Returns predicted ``states (N, horizon+1, 4)`` and the forces the policy chose ``(N, horizon)``.
+    NumPy warnings from the policy on inf/NaN states are silenced; the values are kept.
+    """
+    if horizon < 0:
+        raise ValueError(f"horizon must be >= 0, got {horizon}")
+    s = _initial_states(s0)
+    n = s.shape[0]
+    out = torch.empty((n, horizon + 1, STATE_DIM), dtype=torch.float64)
+    forces = torch.empty((n, horizon), dtype=torch.float64)
+    out[:, 0] = s
+    for t in range(horizon):
+        with np.errstate(all="ignore"):
+            u = np.asarray(policy(out[:, t].numpy().copy()), dtype=float)
+        if u.shape != (n,):
+            raise ValueError(f"policy must map states ({n}, {STATE_DIM}) to forces ({n},), got {u.shape}")
+        forces[:, t] = torch.from_numpy(u)
+        out[:, t + 1] = out[:, t] + model.predict_delta(out[:, t], forces[:, t])
+    return out.numpy(), forces.numpy()
