@@ -4,8 +4,9 @@ import gymnasium as gym
 ENV_IDS = {
     "reprolib/CartPole-v0": "reprolib.envs.cartpole:CartPoleEnv",
     "reprolib/MarinerPath-v0": "reprolib.envs.path_following:MarinerPathEnv",
+    "reprolib/CarPath-v0": "reprolib.envs.car:CarPathEnv",
 }
-EPISODE_STEPS = {"reprolib/CartPole-v0": 250, "reprolib/MarinerPath-v0": 300}
+EPISODE_STEPS = {"reprolib/CartPole-v0": 250, "reprolib/MarinerPath-v0": 300, "reprolib/CarPath-v0": 300}
 
 for _env_id, _entry_point in ENV_IDS.items():
     if _env_id not in gym.registry:

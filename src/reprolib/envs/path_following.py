@@ -1,5 +1,10 @@
 """Path following of report R3 (sections 4.5, 4.10, 4.11): observation, reward, and the Mariner env.
 
+The episode logic (path, start draw, observation history, reward bookkeeping) lives in
+:class:`PathFollowingEnv`, shared by :class:`MarinerPathEnv` and the car's
+:class:`reprolib.envs.car.CarPathEnv` (``reprolib/CarPath-v0``, plain SI units, 0.1 s step); each
+vehicle supplies only its dynamics, pose and ``info`` entries.
+
 Observation (section 4.11), in *network units*
 ----------------------------------------------
 ``[e, e_dot, alpha, alpha_dot]`` (float64): cross-track error ``e`` (left of the path positive, see
@@ -94,23 +99,33 @@ def observation(e, e_prev, alpha, alpha_prev, dt: float, e_scale: float = 1.0, t
     return np.stack(np.broadcast_arrays(e / e_scale, e_dot, alpha, alpha_dot), axis=-1)
 
 
-def start_state(path: P.Path, offset: float, heading_offset: float):
-    """MSS state at ``path``'s start, ``offset`` m to the left (negative: right), heading tangent + offset."""
+def start_pose(path: P.Path, offset: float, heading_offset: float):
+    """``(x, y, psi)`` at ``path``'s start, ``offset`` m to the left (negative: right), heading tangent + offset."""
     th = float(path.heading[0])
     x0, y0 = path.points[0] + offset * np.array([-math.sin(th), math.cos(th)])
-    return mariner.initial_state(x0, y0, th + heading_offset)
+    return x0, y0, th + heading_offset
 
 
-class MarinerPathEnv(gym.Env):
-    """The Mariner following a path; see the module docstring for spaces, reward, start, end."""
+def start_state(path: P.Path, offset: float, heading_offset: float):
+    """MSS state at ``path``'s start, ``offset`` m to the left (negative: right), heading tangent + offset."""
+    return mariner.initial_state(*start_pose(path, offset, heading_offset))
+
+
+class PathFollowingEnv(gym.Env):
+    """What the path-following envs share: path, reward, start draw, observation history, bookkeeping.
+
+    A vehicle subclass calls :meth:`_setup` from its ``__init__`` and implements ``_place(x, y, psi)``
+    (put the vehicle at a start pose), ``_advance(a)`` (one control step under the normalised command
+    ``a``), ``_pose() -> (xy, psi)`` and ``_vehicle_info() -> dict`` (its entries of ``info``, between
+    ``index`` and ``G``). Spaces, reward, start and end are as in the module docstring; ``options`` of
+    ``reset`` may fix ``"offset"`` (m) and ``"heading"`` (rad).
+    """
 
     metadata = {"render_modes": []}
 
-    def __init__(self, path="straight", dt: float = 10.0, reward: str = "gaussian", beta: float = 0.0,
-                 width: float = GAUSSIAN_WIDTH, amplitude: float = AMPLITUDE, path_scale: float = P.SHIP_SCALE,
-                 e_scale: float = P.SHIP_SCALE, time_scale: float = 100.0, start_offset: float = 100.0,
-                 start_heading_deg: float = 45.0, episode_steps: int = EPISODE_STEPS,
-                 normalize_reward: bool = False, substep: float = 0.1):
+    def _setup(self, path, path_scale: float, reward: str, beta: float, width: float, amplitude: float,
+               e_scale: float, time_scale: float, start_offset: float, start_heading_deg: float,
+               episode_steps: int, normalize_reward: bool):
         if isinstance(path, P.Path):
             self.path = P.scaled(path, path_scale) if path_scale != 1.0 else path
             self.path_kind = "custom"
@@ -130,7 +145,6 @@ class MarinerPathEnv(gym.Env):
             raise ValueError(f"episode_steps must be >= 1, got {episode_steps}")
         if not (e_scale > 0 and time_scale > 0):
             raise ValueError(f"e_scale and time_scale must be > 0, got {e_scale}, {time_scale}")
-        self.params = mariner.MarinerParams(dt=dt, substep=substep)
         self.reward_kind, self.beta, self.width, self.amplitude = reward, float(beta), float(width), float(amplitude)
         self.e_scale, self.time_scale = float(e_scale), float(time_scale)
         self.start_offset, self.start_heading = float(start_offset), math.radians(start_heading_deg)
@@ -140,15 +154,31 @@ class MarinerPathEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float64)
         high = np.array([np.inf, np.inf, np.pi, np.inf])
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float64)
-        self.state = None
+        self._t = None
 
+    # vehicle hooks
+    dt: float
+
+    def _place(self, x, y, psi):
+        raise NotImplementedError
+
+    def _advance(self, a: float):
+        raise NotImplementedError
+
+    def _pose(self):
+        raise NotImplementedError
+
+    def _vehicle_info(self) -> dict:
+        return {}
+
+    # shared logic
     def _errors(self, hint):
-        e, idx = P.cross_track_error(self.path, self.state[3:5], hint_index=hint)
-        return float(e), int(idx), float(P.heading_error(self.path, idx, self.state[5]))
+        xy, psi = self._pose()
+        e, idx = P.cross_track_error(self.path, xy, hint_index=hint)
+        return float(e), int(idx), float(P.heading_error(self.path, idx, psi))
 
     def _info(self, G=0.0, p=0.0):
-        return {"e": self._e, "alpha": self._alpha, "index": self._index, "ui": self._a_prev * RUDDER_MAX,
-                "rudder": float(mariner.rudder_command_frame(self.state[6])), "state": self.state.copy(),
+        return {"e": self._e, "alpha": self._alpha, "index": self._index, **self._vehicle_info(),
                 "G": float(G), "p": float(p)}
 
     def reset(self, *, seed=None, options=None):
@@ -158,23 +188,54 @@ class MarinerPathEnv(gym.Env):
         heading = self.np_random.uniform(-self.start_heading, self.start_heading)
         offset = float(options.get("offset", offset))
         heading = float(options.get("heading", heading))
-        self.state = start_state(self.path, offset, heading)
+        self._place(*start_pose(self.path, offset, heading))
         self._e, self._index, self._alpha = self._errors(0)
         self._a_prev, self._t = 0.0, 0
-        obs = observation(self._e, self._e, self._alpha, self._alpha, self.params.dt, self.e_scale, self.time_scale)
+        obs = observation(self._e, self._e, self._alpha, self._alpha, self.dt, self.e_scale, self.time_scale)
         return obs, self._info()
 
     def step(self, action):
-        if self.state is None:
+        if self._t is None:
             raise RuntimeError("call reset() before step()")
         a = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -1.0, 1.0))
-        self.state = mariner.step(self.state, a * RUDDER_MAX, self.params)
+        self._advance(a)
         e_prev, alpha_prev = self._e, self._alpha
         self._e, self._index, self._alpha = self._errors(self._index)
-        obs = observation(self._e, e_prev, self._alpha, alpha_prev, self.params.dt, self.e_scale, self.time_scale)
+        obs = observation(self._e, e_prev, self._alpha, alpha_prev, self.dt, self.e_scale, self.time_scale)
         G = float(path_reward(self._e / self.e_scale, self._alpha, self.reward_kind, self.width, self.amplitude))
         p = float(steering_penalty(a, self._a_prev, self.beta))
         self._a_prev = a
         self._t += 1
         reward = (G + p) / self._reward_divisor
         return obs, reward, False, self._t >= self.episode_steps, self._info(G, p)
+
+
+class MarinerPathEnv(PathFollowingEnv):
+    """The Mariner following a path; see the module docstring for spaces, reward, start, end."""
+
+    def __init__(self, path="straight", dt: float = 10.0, reward: str = "gaussian", beta: float = 0.0,
+                 width: float = GAUSSIAN_WIDTH, amplitude: float = AMPLITUDE, path_scale: float = P.SHIP_SCALE,
+                 e_scale: float = P.SHIP_SCALE, time_scale: float = 100.0, start_offset: float = 100.0,
+                 start_heading_deg: float = 45.0, episode_steps: int = EPISODE_STEPS,
+                 normalize_reward: bool = False, substep: float = 0.1):
+        self._setup(path, path_scale, reward, beta, width, amplitude, e_scale, time_scale, start_offset,
+                    start_heading_deg, episode_steps, normalize_reward)
+        self.params = mariner.MarinerParams(dt=dt, substep=substep)
+        self.state = None
+
+    @property
+    def dt(self) -> float:
+        return self.params.dt
+
+    def _place(self, x, y, psi):
+        self.state = mariner.initial_state(x, y, psi)
+
+    def _advance(self, a):
+        self.state = mariner.step(self.state, a * RUDDER_MAX, self.params)
+
+    def _pose(self):
+        return self.state[3:5], self.state[5]
+
+    def _vehicle_info(self):
+        return {"ui": self._a_prev * RUDDER_MAX, "rudder": float(mariner.rudder_command_frame(self.state[6])),
+                "state": self.state.copy()}
