@@ -5,3 +5,24 @@ r1_10_cartpole_lqr:
 
 benchmarks:
   repeats: 1
+
+r1_20_cartpole_trajectories:
+  n_train: 10
+  n_test: 10
+  max_iter: 10
+  n_survival_runs: 8
+
+r1_30_cartpole_models:
+  n_seeds: 2
+  trajectory_epochs: 3
+  one_step_epochs: 3
+  ensemble_size: 2
+  n_boot: 1000
+
+r1_40_cartpole_more_data:
+  n_train: 20
+  n_test: 20
+  max_iter: 10
+  n_seeds: 1
+  trajectory_epochs: 3
+  n_boot: 1000

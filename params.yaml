@@ -10,3 +10,31 @@ r1_10_cartpole_lqr:
 benchmarks:
   seed: 0
   repeats: 5
+
+r1_20_cartpole_trajectories:
+  seed: 0
+  n_train: 100
+  n_test: 100
+  popsize: 32
+  max_iter: 100
+  n_survival_runs: 50
+  n_workers: 2
+
+r1_30_cartpole_models:
+  seed: 0
+  n_seeds: 3
+  trajectory_epochs: 30
+  one_step_epochs: 60
+  ensemble_size: 5
+  n_boot: 10000
+
+r1_40_cartpole_more_data:
+  seed: 0
+  n_train: 1000
+  n_test: 200
+  popsize: 32
+  max_iter: 100
+  n_workers: 2
+  n_seeds: 2
+  trajectory_epochs: 30
+  n_boot: 10000

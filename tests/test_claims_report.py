@@ -66,6 +66,10 @@ def test_paper_beside_ours_aligns_rows_and_keeps_extras():
     out = paper_beside_ours(paper, ours, ["depth"], ["mse"])
     assert list(out.columns) == ["depth", "mse (paper)", "mse (ours)", "n_seeds"]
     assert out["mse (ours)"].tolist() == ["0.7", "1.1"]
+    ours_extra = pd.DataFrame({"depth": ["9", "0", "5"], "mse": ["3", "0.7", "1"]})
+    out = paper_beside_ours(pd.DataFrame({"depth": ["5", "0"], "mse": ["1.32", "0.839"]}), ours_extra, ["depth"], ["mse"])
+    assert out.depth.tolist() == ["5", "0", "9"]  # paper order, then rows only we have
+    assert out["mse (paper)"].tolist() == ["1.32", "0.839", "-"]
     with pytest.raises(ValueError, match="lacks the paper's columns"):
         paper_beside_ours(paper, ours.drop(columns="mse"), ["depth"], ["mse"])
 

@@ -49,7 +49,8 @@ def test_stage_passes_params_yaml_values_the_notebook_declares(notebook):
     assert stage["params"] == [name], "the stage tracks its own params.yaml section"
     for key in PARAMS[name]:
         assert key in declared, f"params.yaml {name}.{key} is not a parameter of {notebook}"
-        assert f"-p {key} ${{{name}.{key}}}" in stage["cmd"], f"stage {name} does not pass {key}"
+        passed = (f"-p {key} ${{{name}.{key}}}", f'-y "{key}: ${{{name}.{key}}}"')  # -y: YAML, for booleans
+        assert any(p in stage["cmd"] for p in passed), f"stage {name} does not pass {key}"
     assert notebook in stage["deps"]
     assert not any("reports/executed" in d for s in STAGES.values() for d in s.get("deps", [])), \
         "no stage may depend on an executed notebook"

@@ -60,3 +60,40 @@ def cartpole_states(axes, t_s, states, forces=None):
     bottom.set_ylabel("velocity (m/s, rad/s)")
     bottom.set_xlabel("time (s)")
     return axes
+
+
+CLASS_COLORS = {"lqr": "tab:red", "nn_d0": "tab:blue", "nn_d1": "tab:orange", "nn_d3": "tab:green",
+                "nn_d5": "tab:purple", "one_step": "tab:gray"}
+
+
+def class_color(name: str) -> str:
+    """A fixed colour per policy class / model, so every R1 figure uses the same legend colours."""
+    return CLASS_COLORS.get(name, "black")
+
+
+def time_axis(n_states: int, tau: float) -> np.ndarray:
+    """Times (s) of states s_0..s_{n-1} sampled every ``tau`` s."""
+    return np.arange(n_states) * tau
+
+
+def mse_curves(ax, entries, baselines=(), title: str = "", log: bool = True):
+    """Per-step MSE curves with their 66 % bands and all-zeros baselines (R1 Figures 8-11).
+
+    ``entries``: ``(label, mse_t, (low, high) or None, color, linestyle)``; ``baselines``:
+    ``(label, baseline_t, color)``, drawn as plain solid lines. Steps are t = 1..T.
+    """
+    for label, mse_t, band, color, style in entries:
+        t = np.arange(1, len(mse_t) + 1)
+        ax.plot(t, mse_t, color=color, ls=style, marker="o", markevery=max(1, len(t) // 10), ms=3, label=label)
+        if band is not None:
+            ax.fill_between(t, band[0], band[1], color=color, alpha=0.15, lw=0)
+    for label, base_t, color in baselines:
+        ax.plot(np.arange(1, len(base_t) + 1), base_t, color=color, lw=1, label=label)
+    if log:
+        ax.set_yscale("log")
+    ax.set_xlabel("time step t (tau = 0.02 s)")
+    ax.set_ylabel("MSE_t of min-max normalised states (eq. 21)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, ncol=2)
+    return ax

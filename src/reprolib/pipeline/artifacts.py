@@ -96,7 +96,9 @@ class Run:
     def path(self, relative: str | Path) -> Path:
         return self.root / relative
 
-    def _stamp(self, path: Path, **extra) -> Path:
+    def stamp(self, path: Path, **extra) -> Path:
+        """Write the provenance sidecar of an artifact written by other means (e.g. a dataset saver)."""
+        path = Path(path)
         record = provenance_record(self.notebook, self.params, self.seed, time.perf_counter() - self.started)
         record.update(extra)
         write_json(path.with_name(path.name + ".prov.json"), record)
@@ -109,22 +111,22 @@ class Run:
         with atomic_path(csv) as tmp:
             df.to_csv(tmp, index=False, float_format=float_format, lineterminator="\n")
         write_text(csv.with_suffix(".md"), df.to_markdown(index=False, floatfmt=float_format[1:]) + "\n")
-        return self._stamp(csv, caption=caption)
+        return self.stamp(csv, caption=caption)
 
     def figure(self, fig, name: str, caption: str) -> Path:
         """Write ``reports/figures/<name>.png`` (named after the paper figure it reproduces)."""
         png = self.path(f"{FIGURES}/{name}.png")
         with atomic_path(png) as tmp:
             fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None})
-        return self._stamp(png, caption=caption)
+        return self.stamp(png, caption=caption)
 
     def metrics(self, values: dict) -> Path:
         """Write the stage's headline numbers to ``reports/metrics/<stage>.json`` (``dvc metrics show``)."""
-        return self._stamp(write_json(self.path(f"{METRICS}/{self.name}.json"), values))
+        return self.stamp(write_json(self.path(f"{METRICS}/{self.name}.json"), values))
 
     def arrays(self, name: str, **arrays) -> Path:
         """Write NumPy arrays to ``data/<name>.npz`` (uncompressed, keys as given)."""
         npz = self.path(f"data/{name}.npz")
         with atomic_path(npz) as tmp, open(tmp, "wb") as f:
             np.savez(f, **{k: np.asarray(v) for k, v in arrays.items()})
-        return self._stamp(npz, arrays={k: list(np.shape(v)) for k, v in arrays.items()})
+        return self.stamp(npz, arrays={k: list(np.shape(v)) for k, v in arrays.items()})

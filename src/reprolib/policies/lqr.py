@@ -26,3 +26,18 @@ def lqr_action(state, K) -> np.ndarray:
     """Eq. 18 ``u = -K s`` for states ``(..., n)``; returns ``(...)`` for one input, else ``(..., k)``."""
     u = -np.asarray(state, dtype=float) @ np.asarray(K, dtype=float).T
     return u[..., 0] if u.shape[-1] == 1 else u
+
+
+def sample_lqr_gains(K, n: int, rng: np.random.Generator, low: float = 0.5, high: float = 1.5) -> np.ndarray:
+    """``n`` perturbed LQR gains ``(n, *K.shape)``: ``K * F`` with every factor ``F_ij ~ U(low, high)``.
+
+    Each element of the optimal ``K`` is scaled by its own factor (the reference implementation's
+    scheme for a population of LQR policies). Such gains need not all stabilise the system: with
+    R1's cartpole and the default range about 9 % of them do not (discrete-time, linearised).
+    """
+    K = np.asarray(K, dtype=float)
+    if n < 0:
+        raise ValueError(f"n must be >= 0, got {n}")
+    if not 0 <= low <= high:
+        raise ValueError(f"need 0 <= low <= high, got low={low}, high={high}")
+    return K * rng.uniform(low, high, size=(n,) + K.shape)

@@ -1,0 +1,108 @@
+"""R1 section 5.2.1 and Figure 5b: the trajectory datasets of the cartpole study (notebook
+``r1/20_cartpole_trajectories``).
+
+For each policy class -- perturbed LQR gains and NN policies of depth 0, 1, 3, 5 -- a training and
+a test set, each trajectory from its own CMA-ES run (NN, objective: eq. 17 LQR cost) or its own
+perturbed gain (LQR). Figure 5b: CMA-ES on R1's default cartpole reward (steps survived) finds
+policies that survive 250 steps without being asymptotically stable; we measure how often.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from pydantic import Field, NonNegativeInt, PositiveInt
+from typing import Annotated
+
+from ..envs.cartpole import rollout
+from ..pipeline.params import notebook_params
+from ..policies.cmaes import search_policies, steps_survived
+from ..policies.nn import DEPTHS, make_policy, n_params
+from ..policies.trajectories import (
+    generate_lqr_dataset, generate_nn_dataset, is_asymptotically_stable, load_dataset, long_run_stable, run_seeds,
+)
+
+SPLITS = ("train", "test")
+CLASSES = ("lqr",) + tuple(f"nn_d{d}" for d in DEPTHS)
+DATA_DIR = "data/r1/trajectories"
+
+
+@notebook_params
+class CartpoleTrajectoriesParams:
+    seed: NonNegativeInt = 0            # root seed of every dataset and search
+    n_train: PositiveInt = 10           # trajectories per class in the training set (paper: 100)
+    n_test: PositiveInt = 10            # ... and in the test set (paper: 100)
+    popsize: Annotated[int, Field(ge=2)] = 32   # CMA-ES population
+    max_iter: PositiveInt = 10          # CMA-ES generations per run (paper profile: 100)
+    n_survival_runs: PositiveInt = 8    # Figure 5b: CMA-ES runs on the steps-survived objective
+    n_workers: PositiveInt = 2          # processes for independent CMA-ES runs
+    output_root: str = "scratch"        # "." in the DVC stage; interactive runs never overwrite data/
+
+
+def class_seed(seed: int, name: str, split: str, stream: int = 0) -> int:
+    """A dataset's own seed, derived from the root seed, the class, the split and a stream number
+    (0: the paper-scale datasets of this stage; 1: section 7.1's larger datasets)."""
+    return int(np.random.SeedSequence([seed, stream, CLASSES.index(name), SPLITS.index(split)]).generate_state(1)[0])
+
+
+def class_depth(name: str) -> int:
+    return -1 if name == "lqr" else int(name.removeprefix("nn_d"))
+
+
+def generate(params, name: str, split: str, stream: int = 0) -> tuple[dict, float]:
+    """One dataset and the seconds it took to generate. ``params`` has seed, n_train, n_test,
+    popsize, max_iter and n_workers (the parameters of this stage or of section 7.1's)."""
+    n = params.n_train if split == "train" else params.n_test
+    seed = class_seed(params.seed, name, split, stream)
+    start = time.perf_counter()
+    if name == "lqr":
+        ds = generate_lqr_dataset(n, seed)
+    else:
+        ds = generate_nn_dataset(class_depth(name), n, seed, n_workers=params.n_workers,
+                                 popsize=params.popsize, max_iter=params.max_iter)
+    return ds, time.perf_counter() - start
+
+
+def dataset_row(name: str, split: str, ds: dict, seconds: float) -> dict:
+    stable_250 = is_asymptotically_stable(ds["states"])
+    stable_long = long_run_stable(ds)
+    depth = class_depth(name)
+    return {
+        "dataset": name, "split": split, "policy": ds["policy"], "depth": depth if depth >= 0 else "",
+        "n_params": 4 if name == "lqr" else n_params(depth), "n": len(ds["theta"]),
+        "share_settled_250": float(stable_250.mean()), "share_stable_100s": float(stable_long.mean()),
+        "median_cost": float(np.median(ds["cost"])), "generation_s": round(seconds, 2),
+    }
+
+
+def survival_study(params: CartpoleTrajectoriesParams, depth: int = 1) -> dict:
+    """Figure 5b: CMA-ES runs on the steps-survived objective versus this stage's LQR objective."""
+    seeds = run_seeds(params.seed + 10_000, params.n_survival_runs)
+    out = {}
+    for objective in ("survival", "lqr_cost_to_go"):
+        results = search_policies(depth, seeds, objective=objective, popsize=params.popsize, max_iter=params.max_iter)
+        theta = np.stack([r.theta for r in results])
+        s0 = np.stack([r.s0 for r in results])
+        with np.errstate(over="ignore", invalid="ignore"):
+            states, forces = rollout(s0, make_policy(theta, depth), 250)
+            long, _ = rollout(s0, make_policy(theta, depth), 5000)
+        survived = steps_survived(states) == 250
+        stable = is_asymptotically_stable(long, tol=0.05)
+        out[objective] = {"theta": theta, "states": states, "forces": forces, "survived": survived, "stable": stable}
+    return out
+
+
+def survival_table(study: dict) -> pd.DataFrame:
+    return pd.DataFrame([
+        {"objective": objective, "n_runs": len(r["survived"]), "share_survived_250": float(r["survived"].mean()),
+         "share_asymptotically_stable": float(r["stable"].mean()),
+         "share_survived_not_stable": float((r["survived"] & ~r["stable"]).mean())}
+        for objective, r in study.items()
+    ])
+
+
+def load_split(root: Path | str, name: str, split: str, data_dir: str = DATA_DIR) -> dict:
+    """A dataset written by this stage (or section 7.1's, ``data_dir``), schema-checked on load."""
+    return load_dataset(Path(root) / data_dir / f"{name}_{split}.npz")

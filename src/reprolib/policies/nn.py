@@ -1,0 +1,93 @@
+"""Neural-network state-feedback policies of report R1 (section 5.2): ``u = pi_theta(s)``.
+
+Architecture: ``n_inputs -> width -> (depth extra hidden layers of width) -> 1``, tanh on every
+hidden layer, a linear scalar output (the force in N). ``depth`` counts the EXTRA hidden layers, so
+depth 0 is ``4 -> 5 -> 1`` (31 parameters) and depth 1, 3, 5 give 61, 121, 181 parameters with
+R1's 4 states and width 5. Because the output layer reads tanh units, ``|u| <= sum|W_out| + |b_out|``.
+
+Flat parameter layout (``theta``, shape ``(P,)``): layer by layer from the input, each layer as its
+weight matrix ``W`` of shape ``(n_out, n_in)`` flattened row-major (C order, ``W[o, i]`` at
+``o * n_in + i``) followed by its bias ``b`` of shape ``(n_out,)``; a layer computes
+``W @ h + b``. A population is a stack ``(N, P)`` of such vectors.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+DEPTHS = (0, 1, 3, 5)
+
+
+def _check_depth(depth: int) -> None:
+    if depth not in DEPTHS:
+        raise ValueError(f"unknown depth {depth!r}; allowed: {', '.join(map(str, DEPTHS))}")
+
+
+def layer_sizes(depth: int, n_inputs: int = 4, width: int = 5) -> list[int]:
+    """Unit counts from input to output, e.g. ``[4, 5, 5, 1]`` for depth 1."""
+    _check_depth(depth)
+    if n_inputs < 1 or width < 1:
+        raise ValueError(f"n_inputs and width must be >= 1, got n_inputs={n_inputs}, width={width}")
+    return [n_inputs] + [width] * (depth + 1) + [1]
+
+
+def n_params(depth: int, n_inputs: int = 4, width: int = 5) -> int:
+    """Number of weights and biases ``P`` (31, 61, 121, 181 for depth 0, 1, 3, 5 with defaults)."""
+    sizes = layer_sizes(depth, n_inputs, width)
+    return sum(o * (i + 1) for i, o in zip(sizes[:-1], sizes[1:]))
+
+
+def unflatten(theta, depth: int, n_inputs: int = 4, width: int = 5) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Flat ``theta (..., P)`` -> ``[(W (..., n_out, n_in), b (..., n_out)), ...]`` (views, input first)."""
+    theta = np.asarray(theta, dtype=float)
+    sizes = layer_sizes(depth, n_inputs, width)
+    P = n_params(depth, n_inputs, width)
+    if theta.ndim not in (1, 2) or theta.shape[-1] != P:
+        raise ValueError(f"theta must have shape (P,) or (N, P) with P={P} for depth {depth}, got {theta.shape}")
+    lead = theta.shape[:-1]
+    layers, k = [], 0
+    for n_in, n_out in zip(sizes[:-1], sizes[1:]):
+        W = theta[..., k:k + n_out * n_in].reshape(lead + (n_out, n_in))
+        k += n_out * n_in
+        b = theta[..., k:k + n_out]
+        k += n_out
+        layers.append((W, b))
+    return layers
+
+
+def flatten(layers) -> np.ndarray:
+    """Inverse of :func:`unflatten`: ``[(W, b), ...]`` -> ``theta (..., P)``."""
+    parts = []
+    for W, b in layers:
+        W, b = np.asarray(W, dtype=float), np.asarray(b, dtype=float)
+        parts += [W.reshape(W.shape[:-2] + (-1,)), b]
+    return np.concatenate(parts, axis=-1)
+
+
+def make_policy(theta, depth: int, n_inputs: int = 4, width: int = 5):
+    """``states (N, n_inputs) -> forces (N,)`` for fixed ``theta`` (unflattened once, for rollouts)."""
+    theta = np.asarray(theta, dtype=float)
+    layers = unflatten(theta, depth, n_inputs, width)
+    population = theta.ndim == 2
+
+    def policy(states):
+        h = np.asarray(states, dtype=float)
+        if h.ndim != 2 or h.shape[1] != n_inputs:
+            raise ValueError(f"states must have shape (N, {n_inputs}), got {h.shape}")
+        if population and h.shape[0] != theta.shape[0]:
+            raise ValueError(f"population theta {theta.shape} and states {h.shape} differ in N")
+        for idx, (W, b) in enumerate(layers):
+            h = (np.einsum("noi,ni->no", W, h) if population else h @ W.T) + b
+            if idx < len(layers) - 1:
+                h = np.tanh(h)
+        return h[:, 0]
+
+    return policy
+
+
+def forward(theta, states, depth: int, n_inputs: int = 4, width: int = 5) -> np.ndarray:
+    """Forces ``u (N,)`` for states ``(N, n_inputs)``.
+
+    ``theta`` is one policy ``(P,)`` (applied to every state) or a population ``(N, P)`` (row j
+    applied to state j); all N policies are evaluated at once, one einsum per layer.
+    """
+    return make_policy(theta, depth, n_inputs, width)(states)
