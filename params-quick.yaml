@@ -7,9 +7,9 @@ benchmarks:
   repeats: 1
 
 r1_20_cartpole_trajectories:
-  n_train: 10
-  n_test: 10
-  max_iter: 10
+  n_train: 8
+  n_test: 8
+  max_iter: 40
   n_survival_runs: 8
 
 r1_30_cartpole_models:
@@ -20,9 +20,9 @@ r1_30_cartpole_models:
   n_boot: 1000
 
 r1_40_cartpole_more_data:
-  n_train: 20
-  n_test: 20
-  max_iter: 10
+  n_train: 10
+  n_test: 10
+  max_iter: 40
   n_seeds: 1
   trajectory_epochs: 3
   n_boot: 1000

@@ -31,10 +31,10 @@ STREAM = 1  # seed stream of these datasets (r1/20 uses 0)
 @notebook_params
 class CartpoleMoreDataParams:
     seed: NonNegativeInt = 0
-    n_train: PositiveInt = 20           # per depth; section 7.1 suggests 1000
-    n_test: PositiveInt = 20
+    n_train: PositiveInt = 10           # per depth; section 7.1 suggests 1000
+    n_test: PositiveInt = 10
     popsize: Annotated[int, Field(ge=2)] = 32
-    max_iter: PositiveInt = 10
+    max_iter: PositiveInt = 40
     n_workers: PositiveInt = 2
     n_seeds: PositiveInt = 1
     trajectory_epochs: PositiveInt = 3
@@ -48,10 +48,10 @@ def generate_all(params: CartpoleMoreDataParams, save) -> tuple[dict, pd.DataFra
     for name in NN_CLASSES:
         data[name] = {}
         for split in SPLITS:
-            ds, seconds = generate(params, name, split, stream=STREAM)
+            ds, seconds, drawn = generate(params, name, split, stream=STREAM)
             save(f"{DATA_DIR}/{name}_{split}.npz", ds)
             data[name][split] = ds
-            rows.append(dataset_row(name, split, ds, seconds))
+            rows.append(dataset_row(name, split, ds, seconds, drawn))
     return data, pd.DataFrame(rows)
 
 

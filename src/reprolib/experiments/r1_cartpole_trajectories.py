@@ -21,7 +21,7 @@ from ..pipeline.params import notebook_params
 from ..policies.cmaes import search_policies, steps_survived
 from ..policies.nn import DEPTHS, make_policy, n_params
 from ..policies.trajectories import (
-    generate_lqr_dataset, generate_nn_dataset, is_asymptotically_stable, load_dataset, long_run_stable, run_seeds,
+    ARRAY_KEYS, generate_lqr_dataset, generate_nn_dataset, is_asymptotically_stable, load_dataset, long_run_stable, run_seeds,
 )
 
 SPLITS = ("train", "test")
@@ -32,10 +32,10 @@ DATA_DIR = "data/r1/trajectories"
 @notebook_params
 class CartpoleTrajectoriesParams:
     seed: NonNegativeInt = 0            # root seed of every dataset and search
-    n_train: PositiveInt = 10           # trajectories per class in the training set (paper: 100)
-    n_test: PositiveInt = 10            # ... and in the test set (paper: 100)
+    n_train: PositiveInt = 8            # trajectories per class in the training set (paper: 100)
+    n_test: PositiveInt = 8             # ... and in the test set (paper: 100)
     popsize: Annotated[int, Field(ge=2)] = 32   # CMA-ES population
-    max_iter: PositiveInt = 10          # CMA-ES generations per run (paper profile: 100)
+    max_iter: PositiveInt = 40          # CMA-ES generations per run (paper profile: 100)
     n_survival_runs: PositiveInt = 8    # Figure 5b: CMA-ES runs on the steps-survived objective
     n_workers: PositiveInt = 2          # processes for independent CMA-ES runs
     output_root: str = "scratch"        # "." in the DVC stage; interactive runs never overwrite data/
@@ -51,28 +51,50 @@ def class_depth(name: str) -> int:
     return -1 if name == "lqr" else int(name.removeprefix("nn_d"))
 
 
-def generate(params, name: str, split: str, stream: int = 0) -> tuple[dict, float]:
-    """One dataset and the seconds it took to generate. ``params`` has seed, n_train, n_test,
-    popsize, max_iter and n_workers (the parameters of this stage or of section 7.1's)."""
+def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 10) -> tuple[dict, float, int]:
+    """One dataset of asymptotically stable trajectories, the seconds it took and how many were drawn.
+
+    R1 trains and evaluates on asymptotically stable trajectories only (section 5.2.1). Trajectories
+    are drawn in rounds (round r uses its own seed, derived from the dataset seed), each one judged
+    by :func:`long_run_stable` (100 s re-roll); the first ``n`` stable ones in draw order are kept.
+    ``params`` has seed, n_train, n_test, popsize, max_iter and n_workers.
+    """
     n = params.n_train if split == "train" else params.n_test
     seed = class_seed(params.seed, name, split, stream)
     start = time.perf_counter()
-    if name == "lqr":
-        ds = generate_lqr_dataset(n, seed)
+    kept, drawn = [], 0
+    for round_ in range(max_rounds):
+        missing = n - sum(len(k["theta"]) for k in kept)
+        if missing <= 0:
+            break
+        count = n if round_ == 0 else missing + missing // 2 + 1  # over-draw later rounds a little
+        round_seed = run_seeds(seed, round_ + 1)[round_]
+        if name == "lqr":
+            ds = generate_lqr_dataset(count, round_seed)
+        else:
+            ds = generate_nn_dataset(class_depth(name), count, round_seed, n_workers=params.n_workers,
+                                     popsize=params.popsize, max_iter=params.max_iter)
+        drawn += count
+        kept.append(select(ds, long_run_stable(ds)))
     else:
-        ds = generate_nn_dataset(class_depth(name), n, seed, n_workers=params.n_workers,
-                                 popsize=params.popsize, max_iter=params.max_iter)
-    return ds, time.perf_counter() - start
+        raise RuntimeError(f"{name} {split}: fewer than {n} stable trajectories after {max_rounds} rounds")
+    ds = {k: np.concatenate([part[k] for part in kept])[:n] if k in ARRAY_KEYS else kept[0][k] for k in kept[0]}
+    ds["seed"] = seed
+    return ds, time.perf_counter() - start, drawn
 
 
-def dataset_row(name: str, split: str, ds: dict, seconds: float) -> dict:
-    stable_250 = is_asymptotically_stable(ds["states"])
-    stable_long = long_run_stable(ds)
+def select(ds: dict, mask) -> dict:
+    """The trajectories of ``ds`` where ``mask`` is true (metadata kept)."""
+    return {k: np.asarray(v)[mask] if k in ARRAY_KEYS else v for k, v in ds.items()}
+
+
+def dataset_row(name: str, split: str, ds: dict, seconds: float, drawn: int) -> dict:
     depth = class_depth(name)
     return {
         "dataset": name, "split": split, "policy": ds["policy"], "depth": depth if depth >= 0 else "",
-        "n_params": 4 if name == "lqr" else n_params(depth), "n": len(ds["theta"]),
-        "share_settled_250": float(stable_250.mean()), "share_stable_100s": float(stable_long.mean()),
+        "n_params": 4 if name == "lqr" else n_params(depth), "n": len(ds["theta"]), "n_drawn": drawn,
+        "share_stable_drawn": len(ds["theta"]) / drawn,
+        "share_settled_250": float(is_asymptotically_stable(ds["states"]).mean()),
         "median_cost": float(np.median(ds["cost"])), "generation_s": round(seconds, 2),
     }
 
