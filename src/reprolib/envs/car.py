@@ -89,8 +89,8 @@ from typing import NamedTuple
 
 import numpy as np
 import pybullet
-from pybullet_utils import bullet_client
 
+from reprolib.envs.bullet import BulletSimulation
 from reprolib.envs import path_following as pf
 
 URDF_PATH = Path(__file__).resolve().parent / "assets" / "ackermann_car.urdf"
@@ -191,13 +191,12 @@ class CarState(NamedTuple):
     steer: float
 
 
-class CarSim:
+class CarSim(BulletSimulation):
     """One car on a flat plane in its own PyBullet DIRECT client."""
 
     def __init__(self, params: CarParams = CarParams()):
         self.params = params
-        self._p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
-        self._closed = False
+        self._connect(pybullet.DIRECT)
         self._origin = (0.0, 0.0, 0.0, 1.0, 0.0)
         try:
             self._build()
@@ -319,29 +318,6 @@ class CarSim:
         self._check_open()
         return tuple(s[0] for s in self._p.getJointStates(self.body, self._steer))
 
-    def _check_open(self):
-        if self._closed:
-            raise RuntimeError("CarSim is closed")
-
-    def close(self):
-        if not self._closed:
-            self._closed = True
-            try:
-                self._p.disconnect()
-            except pybullet.error:
-                pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass
 
 
 # -- measurements -------------------------------------------------------------------------------------

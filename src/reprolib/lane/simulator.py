@@ -67,11 +67,11 @@ from pathlib import Path
 
 import numpy as np
 import pybullet
-from pybullet_utils import bullet_client
 
 from .behaviour import (CONTROL_DT, STATE_NAMES, BehaviourParams, ControllerParams, LaneBehaviour,
                         wheel_speeds)
 from .track import Track, wrap_angle
+from ..envs.bullet import BulletSimulation
 
 URDF_PATH = Path(__file__).resolve().parent / "assets" / "diff_drive_robot.urdf"
 WHEEL_JOINTS = ("left_wheel_joint", "right_wheel_joint")
@@ -186,7 +186,7 @@ class LaneScenario:
                    seed=None if seed is None else int(seed))
 
 
-class LaneSimulator:
+class LaneSimulator(BulletSimulation):
     """A :class:`LaneScenario` in PyBullet; see the module docstring."""
 
     def __init__(self, scenario: LaneScenario, robot: RobotParams = RobotParams(),
@@ -198,8 +198,7 @@ class LaneSimulator:
         self.n = scenario.n_robots
         self.behaviour = LaneBehaviour(self.track, scenario.params, scenario.lane, ROBOT_LENGTH,
                                        dt=robot.control_dt, lane_changes=scenario.lane_changes, control=control)
-        self._p = bullet_client.BulletClient(connection_mode=connection_mode)
-        self._closed = False
+        self._connect(connection_mode)
         self.steps = 0
         try:
             self._build()
@@ -331,29 +330,6 @@ class LaneSimulator:
         out["control_dt"] = self.robot.control_dt
         return out
 
-    def _check_open(self):
-        if self._closed:
-            raise RuntimeError("LaneSimulator is closed")
-
-    def close(self):
-        if not self._closed:
-            self._closed = True
-            try:
-                self._p.disconnect()
-            except pybullet.error:
-                pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass
 
 
 def simulate(scenario: LaneScenario, n_steps: int, progress: bool = False, **kwargs) -> dict:
