@@ -30,8 +30,8 @@ r1_30_cartpole_models:
 
 r1_40_cartpole_more_data:
   seed: 0
-  n_train: 500   # section 7.1 suggests 1000; 500 fits this machine's budget (5x the report's 100)
-  n_test: 200
+  n_train: 1000  # section 7.1: 1000 training and 1000 test trajectories per class
+  n_test: 1000
   popsize: 32
   max_iter: 100
   n_workers: 2

@@ -129,3 +129,24 @@ def test_stability_criterion():
     with pytest.raises(ValueError, match="unknown about 'centre'; allowed: rest, origin"):
         is_asymptotically_stable(states, about="centre")
     validate_dataset(generate_lqr_dataset(2, seed=0, horizon=5))
+
+
+def test_generate_counts_stable_runs_among_all_draws():
+    """share_stable_drawn is stable / drawn over every round, recounted here independently."""
+    from reprolib.experiments import r1_cartpole_trajectories as experiment
+    from reprolib.policies.trajectories import long_run_stable, run_seeds
+
+    params = experiment.CartpoleTrajectoriesParams(n_train=30, n_test=30)
+    ds, _, draws = experiment.generate(params, "lqr", "train")
+    seed = experiment.class_seed(params.seed, "lqr", "train")
+    rounds, count, recount, missing = 0, 30, 0, 30
+    while missing > 0:
+        round_ds = generate_lqr_dataset(count, run_seeds(seed, rounds + 1)[rounds])
+        stable = int(long_run_stable(round_ds).sum())
+        recount += stable
+        missing -= stable
+        rounds += 1
+        count = missing + missing // 2 + 1
+    assert draws.stable == recount >= len(ds["theta"]) == 30
+    row = experiment.dataset_row("lqr", "train", ds, 1.0, draws)
+    assert row["share_stable_drawn"] == pytest.approx(draws.stable / draws.drawn)

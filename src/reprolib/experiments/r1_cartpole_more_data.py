@@ -48,10 +48,10 @@ def generate_all(params: CartpoleMoreDataParams, save) -> tuple[dict, pd.DataFra
     for name in NN_CLASSES:
         data[name] = {}
         for split in SPLITS:
-            ds, seconds, drawn = generate(params, name, split, stream=STREAM)
+            ds, seconds, draws = generate(params, name, split, stream=STREAM)
             save(f"{DATA_DIR}/{name}_{split}.npz", ds)
             data[name][split] = ds
-            rows.append(dataset_row(name, split, ds, seconds, drawn))
+            rows.append(dataset_row(name, split, ds, seconds, draws))
     return data, pd.DataFrame(rows)
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -51,8 +52,14 @@ def class_depth(name: str) -> int:
     return -1 if name == "lqr" else int(name.removeprefix("nn_d"))
 
 
-def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 10) -> tuple[dict, float, int]:
-    """One dataset of asymptotically stable trajectories, the seconds it took and how many were drawn.
+class Draws(NamedTuple):
+    """How many trajectories a dataset drew in all its rounds, and how many of those were stable."""
+    drawn: int
+    stable: int
+
+
+def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 10) -> tuple[dict, float, Draws]:
+    """One dataset of asymptotically stable trajectories, the seconds it took and its :class:`Draws`.
 
     R1 trains and evaluates on asymptotically stable trajectories only (section 5.2.1). Trajectories
     are drawn in rounds (round r uses its own seed, derived from the dataset seed), each one judged
@@ -62,7 +69,7 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
     n = params.n_train if split == "train" else params.n_test
     seed = class_seed(params.seed, name, split, stream)
     start = time.perf_counter()
-    kept, drawn = [], 0
+    kept, drawn, stable = [], 0, 0
     for round_ in range(max_rounds):
         missing = n - sum(len(k["theta"]) for k in kept)
         if missing <= 0:
@@ -74,13 +81,15 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
         else:
             ds = generate_nn_dataset(class_depth(name), count, round_seed, n_workers=params.n_workers,
                                      popsize=params.popsize, max_iter=params.max_iter)
+        is_stable = long_run_stable(ds)
         drawn += count
-        kept.append(select(ds, long_run_stable(ds)))
+        stable += int(is_stable.sum())
+        kept.append(select(ds, is_stable))
     else:
         raise RuntimeError(f"{name} {split}: fewer than {n} stable trajectories after {max_rounds} rounds")
     ds = {k: np.concatenate([part[k] for part in kept])[:n] if k in ARRAY_KEYS else kept[0][k] for k in kept[0]}
     ds["seed"] = seed
-    return ds, time.perf_counter() - start, drawn
+    return ds, time.perf_counter() - start, Draws(drawn, stable)
 
 
 def select(ds: dict, mask) -> dict:
@@ -88,12 +97,14 @@ def select(ds: dict, mask) -> dict:
     return {k: np.asarray(v)[mask] if k in ARRAY_KEYS else v for k, v in ds.items()}
 
 
-def dataset_row(name: str, split: str, ds: dict, seconds: float, drawn: int) -> dict:
+def dataset_row(name: str, split: str, ds: dict, seconds: float, draws: Draws) -> dict:
+    """One row of the datasets table; ``share_stable_drawn`` counts the stable runs among ALL draws
+    (surplus stable runs of the last round included, though only the first ``n`` are kept)."""
     depth = class_depth(name)
     return {
         "dataset": name, "split": split, "policy": ds["policy"], "depth": depth if depth >= 0 else "",
-        "n_params": 4 if name == "lqr" else n_params(depth), "n": len(ds["theta"]), "n_drawn": drawn,
-        "share_stable_drawn": len(ds["theta"]) / drawn,
+        "n_params": 4 if name == "lqr" else n_params(depth), "n": len(ds["theta"]), "n_drawn": draws.drawn,
+        "share_stable_drawn": draws.stable / draws.drawn,
         "share_settled_250": float(is_asymptotically_stable(ds["states"]).mean()),
         "median_cost": float(np.median(ds["cost"])), "generation_s": round(seconds, 2),
     }
