@@ -82,6 +82,7 @@ def test_solves_tracking_with_two_workers():
     assert last > first + 0.15 and last > RANDOM_POLICY_SCALED + 0.4, (first, last)
     assert (df.algorithm_s > 0).all() and (df.env_s > 0).all()
     np.testing.assert_allclose(df.step_s, df.algorithm_s + df.env_s, rtol=1e-9)
+    assert df[["action_s", "simulation_s", "sensors_s"]].isna().all().all()   # the toy env keeps no phases
     log = evaluate(result.actor, ENV_ID, n_episodes=3, seed=123)
     assert {"episode", "step", "obs_0", "action_0", "reward", "error"} <= set(log.columns) and len(log) == 90
     assert log.groupby("episode").reward.sum().mean() / 30 > 0.8
@@ -166,3 +167,15 @@ def test_toy_env_contract():
     check_env(env, skip_render_check=True)
     with pytest.raises(ValueError, match="allowed: None, 'raise', 'nan', 'exit'"):
         Tracking1DEnv(fault="boom")
+
+
+def test_path_following_records_split_the_env_step():
+    """A path-following env's phase times land in the records and sum to at most env_s."""
+    result = train(A3CConfig(env_id="reprolib/MarinerPath-v0", n_workers=1, max_episodes=2, t_max=50,
+                             actor_hidden=(16,), critic_hidden=(16,), seed=0))
+    df = result.episodes
+    phases = df[["action_s", "simulation_s", "sensors_s"]]
+    assert (phases > 0).all().all()
+    assert (phases.sum(axis=1) <= df.env_s).all()
+    summary = timing_summary(df)
+    assert {"simulation_s_mean", "sensors_s_mean", "action_s_mean"} <= set(summary.columns)

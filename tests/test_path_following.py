@@ -103,3 +103,24 @@ def test_episode_reward_bounded_by_max_and_truncates_at_300():
     norm.reset(seed=0, options={"offset": 0.0, "heading": 0.0})
     assert norm.max_episode_reward == 1.0
     assert 0 < norm.step([0.0])[1] <= 1 / 300
+
+
+@pytest.mark.parametrize("env_id", ["reprolib/MarinerPath-v0", "reprolib/CarPath-v0"])
+def test_step_time_is_split_into_action_simulation_sensors(env_id):
+    """phase_seconds (Table 2's columns) grows with every step and sums to at most the step's time."""
+    import time
+
+    env = make(env_id)
+    env.reset(seed=0)
+    phases = env.unwrapped.phase_seconds
+    before = dict(phases)
+    t0 = time.perf_counter()
+    for _ in range(5):
+        env.step(np.array([0.3]))
+    outside = time.perf_counter() - t0
+    spent = {k: phases[k] - before[k] for k in phases}
+    env.close()
+    assert set(spent) == {"action", "simulation", "sensors"}
+    assert all(v > 0 for v in spent.values()), spent
+    assert sum(spent.values()) <= outside
+    assert spent["simulation"] == pytest.approx(env.unwrapped.simulation_seconds)

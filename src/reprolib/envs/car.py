@@ -84,6 +84,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from pathlib import Path
 from typing import NamedTuple
 
@@ -196,6 +197,7 @@ class CarSim(BulletSimulation):
 
     def __init__(self, params: CarParams = CarParams()):
         self.params = params
+        self.simulation_seconds = 0.0   # cumulative wall-clock inside stepSimulation (Table 2's "simulation")
         self._connect(pybullet.DIRECT)
         self._origin = (0.0, 0.0, 0.0, 1.0, 0.0)
         try:
@@ -296,7 +298,9 @@ class CarSim(BulletSimulation):
             w = [s[1] for s in p.getJointStates(self.body, self._drive)]
             p.setJointMotorControlArray(self.body, self._drive, p.TORQUE_CONTROL,
                                         forces=[tau - b * w[0], tau - b * w[1]])
+            t0 = time.perf_counter()
             p.stepSimulation()
+            self.simulation_seconds += time.perf_counter() - t0
         return self.state()
 
     def state(self) -> CarState:
@@ -412,7 +416,9 @@ class CarPathEnv(pf.PathFollowingEnv):
         self.car = self.sim.reset(float(x), float(y), float(psi))
 
     def _advance(self, a):
+        sim0 = self.sim.simulation_seconds
         self.car = self.sim.step(a * self.params.max_steer)
+        self.simulation_seconds += self.sim.simulation_seconds - sim0
 
     def _pose(self):
         return np.array([self.car.x, self.car.y]), self.car.yaw

@@ -46,10 +46,20 @@ Environment ``reprolib/MarinerPath-v0``
 - End: never terminated; truncated after ``episode_steps = 300`` steps (also the registered TimeLimit).
 - ``info``: ``e`` (m, unscaled), ``alpha``, ``index`` (closest path sample), ``ui`` and ``rudder``
   (commanded and actual rudder, rad, both in the command's sign), ``state`` (MSS 7-state), ``G``, ``p``.
+
+Step timing (Table 2 of the report)
+-----------------------------------
+Every env keeps ``phase_seconds``, the cumulative wall-clock of its ``step`` calls split into
+``"action"`` (turning the command into actuator inputs: scaling, servo and drive-motor commands),
+``"simulation"`` (integrating the dynamics: ``stepSimulation`` / the Euler sub-steps) and ``"sensors"``
+(reading the pose back and computing e, alpha, the observation and the reward). The A3C worker turns
+their per-episode differences into the per-step columns of its records. V-REP's split (blocking remote
+API calls for action and sensors) has no exact counterpart in an in-process simulator; this is ours.
 """
 from __future__ import annotations
 
 import math
+import time
 
 import gymnasium as gym
 import numpy as np
@@ -63,6 +73,7 @@ GAUSSIAN_WIDTH = 1.0
 ALPHA_LIMIT = math.pi / 2
 EPISODE_STEPS = 300
 RUDDER_MAX = math.radians(mariner.DELTA_MAX_DEG)
+PHASES = ("action", "simulation", "sensors")
 
 
 def path_reward(e, alpha, kind: str = "gaussian", width: float = GAUSSIAN_WIDTH, amplitude: float = AMPLITUDE):
@@ -155,6 +166,8 @@ class PathFollowingEnv(gym.Env):
         high = np.array([np.inf, np.inf, np.pi, np.inf])
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float64)
         self._t = None
+        self.phase_seconds = dict.fromkeys(PHASES, 0.0)   # cumulative step() time per phase (see above)
+        self.simulation_seconds = 0.0                      # a vehicle adds its integration time here
 
     # vehicle hooks
     dt: float
@@ -197,8 +210,10 @@ class PathFollowingEnv(gym.Env):
     def step(self, action):
         if self._t is None:
             raise RuntimeError("call reset() before step()")
+        t0, sim0 = time.perf_counter(), self.simulation_seconds
         a = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -1.0, 1.0))
         self._advance(a)
+        t1 = time.perf_counter()
         e_prev, alpha_prev = self._e, self._alpha
         self._e, self._index, self._alpha = self._errors(self._index)
         obs = observation(self._e, e_prev, self._alpha, alpha_prev, self.dt, self.e_scale, self.time_scale)
@@ -207,7 +222,12 @@ class PathFollowingEnv(gym.Env):
         self._a_prev = a
         self._t += 1
         reward = (G + p) / self._reward_divisor
-        return obs, reward, False, self._t >= self.episode_steps, self._info(G, p)
+        info = self._info(G, p)
+        simulation = self.simulation_seconds - sim0
+        self.phase_seconds["simulation"] += simulation
+        self.phase_seconds["action"] += (t1 - t0) - simulation
+        self.phase_seconds["sensors"] += time.perf_counter() - t1
+        return obs, reward, False, self._t >= self.episode_steps, info
 
 
 class MarinerPathEnv(PathFollowingEnv):
@@ -231,7 +251,10 @@ class MarinerPathEnv(PathFollowingEnv):
         self.state = mariner.initial_state(x, y, psi)
 
     def _advance(self, a):
-        self.state = mariner.step(self.state, a * RUDDER_MAX, self.params)
+        ui = a * RUDDER_MAX
+        t0 = time.perf_counter()
+        self.state = mariner.step(self.state, ui, self.params)
+        self.simulation_seconds += time.perf_counter() - t0
 
     def _pose(self):
         return self.state[3:5], self.state[5]

@@ -94,7 +94,9 @@ Timing (Table 2 of the report)
 Each episode record carries per-step means (wall clock): ``env_s`` (``env.step`` only: the simulation),
 ``algorithm_s`` (everything else in the worker's loop: forward passes, sampling, backward, gradient
 hand-off, optimiser step, weight sync) and ``step_s = algorithm_s + env_s``; and ``cpu_s``, the worker
-process's CPU time per step. On a machine shared with other jobs the wall-clock columns grow with the
+process's CPU time per step; and, for envs that keep ``phase_seconds`` (the path-following envs), the
+split of ``env_s`` into ``action_s``, ``simulation_s``, ``sensors_s`` (NaN for other envs; the rest of
+``env_s`` is gymnasium's wrappers). On a machine shared with other jobs the wall-clock columns grow with the
 contention while ``cpu_s`` does not, so ``cpu_s / step_s`` (the worker's share of a core) tells whether a
 slow-down is the algorithm's or the machine's. :func:`timing_summary` turns records into the table's
 mean +- sd per control step.
@@ -125,8 +127,9 @@ from . import toy  # noqa: F401  (registers the test env)
 START_METHODS = ("forkserver", "spawn", "fork")
 DEFAULT_START_METHOD = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
 CHECKPOINT_NAME = "a3c_latest.pt"
+PHASE_COLUMNS = ("action_s", "simulation_s", "sensors_s")
 RECORD_COLUMNS = ("episode", "worker", "worker_episode", "reward", "scaled_reward", "steps", "wall_s",
-                  "episode_s", "mean_abs_action", "algorithm_s", "env_s", "step_s", "cpu_s")
+                  "episode_s", "mean_abs_action", "algorithm_s", "env_s", "step_s", "cpu_s") + PHASE_COLUMNS
 
 
 class WorkerError(RuntimeError):
@@ -314,6 +317,7 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
         generator = torch.Generator().manual_seed(int(seeds[0]))
         env = make_env(config.env_id, config.env_kwargs)
         max_reward = getattr(env.unwrapped, "max_episode_reward", None)
+        phases = getattr(env.unwrapped, "phase_seconds", None)     # envs that split their step time
         obs_dim, act_dim = _spaces(env)
         actor, critic = build_networks(config, obs_dim, act_dim)
         worker_episode = 0
@@ -321,6 +325,7 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
             t_start, cpu_start = time.perf_counter(), time.process_time()
             env_time, steps, reward_sum, abs_action_sum = 0.0, 0, 0.0, 0.0
             obs, _ = env.reset(seed=int(seeds[1]) if worker_episode == 0 else None)
+            phases_start = dict(phases) if phases is not None else None
             episode_over = False
             while not episode_over:
                 actor.load_state_dict(g_actor.state_dict())          # line 5: sync with the global nets
@@ -384,7 +389,9 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
                 "scaled_reward": reward_sum / max_reward if max_reward else float("nan"),
                 "steps": steps, "wall_s": time.time() - t0, "episode_s": episode_s,
                 "mean_abs_action": abs_action_sum / steps, "algorithm_s": (episode_s - env_time) / steps,
-                "env_s": env_time / steps, "step_s": episode_s / steps, "cpu_s": cpu_s / steps}))
+                "env_s": env_time / steps, "step_s": episode_s / steps, "cpu_s": cpu_s / steps,
+                **{f"{k}_s": (phases[k] - phases_start[k]) / steps if phases is not None else float("nan")
+                   for k in ("action", "simulation", "sensors")}}))
             worker_episode += 1
         results.put(("done", w))
     except BaseException as exc:  # noqa: BLE001 -- report everything, then exit non-zero
@@ -598,10 +605,10 @@ def evaluate(actor: Actor, env_id: str, env_kwargs: dict | None = None, n_episod
 
 def timing_summary(episodes: pd.DataFrame, by: str | Sequence[str] | None = None) -> pd.DataFrame:
     """Per-control-step time (Table 2): mean and sd over episodes of ``step_s``, ``algorithm_s``, ``env_s``,
-    ``cpu_s``
-    (each episode's per-step mean), optionally grouped (e.g. by a ``workers`` column added by the caller)."""
+    ``cpu_s`` and the phase columns (each episode's per-step mean), optionally grouped (e.g. by a ``workers`` column added by the caller)."""
     cols = ["step_s", "algorithm_s", "env_s", "cpu_s"]
     missing = [c for c in cols if c not in episodes]
+    cols += [c for c in PHASE_COLUMNS if c in episodes]
     if missing:
         raise ValueError(f"episode records lack {missing}; expected the columns of A3C records")
     agg = {f"{c}_{stat}": (c, stat) for c in cols for stat in ("mean", "std")}
