@@ -142,13 +142,257 @@ stages:
     metrics:
       - reports/metrics/r1_40_cartpole_more_data.json: {cache: false}
 
+  r2_10_lane_dataset:
+    cmd: >-
+      mkdir -p reports/executed/r2 && papermill notebooks/r2/10_lane_dataset.ipynb reports/executed/r2/10_lane_dataset.ipynb
+      -k python3 --log-level WARNING --no-progress-bar
+      -p output_root .
+      -p seed ${r2_10_lane_dataset.seed}
+      -p n_scenarios ${r2_10_lane_dataset.n_scenarios}
+      -p n_steps ${r2_10_lane_dataset.n_steps}
+      -p n_robots ${r2_10_lane_dataset.n_robots}
+      -y "lane_changes: ${r2_10_lane_dataset.lane_changes}"
+    deps:
+      - notebooks/r2/10_lane_dataset.ipynb
+      - src/reprolib/experiments/r2_lane_dataset.py
+      - src/reprolib/lane
+      - src/reprolib/envs/bullet.py
+      - src/reprolib/pipeline/artifacts.py
+    params:
+      - r2_10_lane_dataset
+    outs:
+      - data/r2/lane_runs
+      - data/r2/lane_preprocessing.npz
+      - reports/tables/r2_dataset_scenarios.csv: {cache: false}
+      - reports/tables/r2_dataset_scenarios.md: {cache: false}
+      - reports/tables/r2_table2_1_position_range.csv: {cache: false}
+      - reports/tables/r2_table2_1_position_range.md: {cache: false}
+      - reports/tables/r2_table2_2_velocity_range.csv: {cache: false}
+      - reports/tables/r2_table2_2_velocity_range.md: {cache: false}
+      - reports/tables/r2_dataset_class_balance.csv: {cache: false}
+      - reports/tables/r2_dataset_class_balance.md: {cache: false}
+      - reports/figures/r2_fig2_2_position_distribution.png: {cache: false}
+      - reports/figures/r2_fig2_3_delta_distribution.png: {cache: false}
+      - reports/figures/r2_lane_scenario.gif: {cache: false}
+    metrics:
+      - reports/metrics/r2_10_lane_dataset.json: {cache: false}
+
+  r3_10_vehicles:
+    cmd: >-
+      mkdir -p reports/executed/r3 && papermill notebooks/r3/10_vehicles.ipynb reports/executed/r3/10_vehicles.ipynb
+      -k python3 --log-level WARNING --no-progress-bar
+      -p output_root .
+      -p seed ${r3_10_vehicles.seed}
+      -p drive_seconds ${r3_10_vehicles.drive_seconds}
+      -p ship_seconds ${r3_10_vehicles.ship_seconds}
+      -p n_resets ${r3_10_vehicles.n_resets}
+      -p cost_steps ${r3_10_vehicles.cost_steps}
+    deps:
+      - notebooks/r3/10_vehicles.ipynb
+      - src/reprolib/experiments/r3_vehicles.py
+      - src/reprolib/experiments/r3_path_following.py
+      - src/reprolib/rl/a3c.py
+      - src/reprolib/envs/path_following.py
+      - src/reprolib/envs/car.py
+      - src/reprolib/envs/assets/ackermann_car.urdf
+      - src/reprolib/envs/mariner.py
+      - src/reprolib/envs/bullet.py
+      - src/reprolib/paths.py
+      - src/reprolib/plotting.py
+    params:
+      - r3_10_vehicles
+    outs:
+      - reports/tables/r3_sec4_1_car.csv: {cache: false}
+      - reports/tables/r3_sec4_1_car.md: {cache: false}
+      - reports/tables/r3_sec4_2_mariner_turn.csv: {cache: false}
+      - reports/tables/r3_sec4_2_mariner_turn.md: {cache: false}
+      - reports/tables/r3_sec4_10_start_draws.csv: {cache: false}
+      - reports/tables/r3_sec4_10_start_draws.md: {cache: false}
+      - reports/tables/r3_env_step_cost.csv: {cache: false}
+      - reports/tables/r3_env_step_cost.md: {cache: false}
+      - reports/figures/r3_sec4_1_car.png: {cache: false}
+      - reports/figures/r3_sec4_2_mariner_turn.png: {cache: false}
+      - reports/figures/r3_sec4_10_start_draws.png: {cache: false}
+    metrics:
+      - reports/metrics/r3_10_vehicles.json: {cache: false}
+
+  r3_20_car_from_scratch:
+    cmd: >-
+      mkdir -p reports/executed/r3 && papermill notebooks/r3/20_car_from_scratch.ipynb reports/executed/r3/20_car_from_scratch.ipynb
+      -k python3 --log-level WARNING --no-progress-bar
+      -p output_root .
+      -p seed ${r3_20_car_from_scratch.seed}
+      -p n_seeds ${r3_20_car_from_scratch.n_seeds}
+      -p episodes_straight ${r3_20_car_from_scratch.episodes_straight}
+      -p episodes_curved ${r3_20_car_from_scratch.episodes_curved}
+      -p n_workers ${r3_20_car_from_scratch.n_workers}
+      -p snapshot_every ${r3_20_car_from_scratch.snapshot_every}
+    deps:
+      - notebooks/r3/20_car_from_scratch.ipynb
+      - src/reprolib/experiments/r3_path_following.py
+      - src/reprolib/rl/a3c.py
+      - src/reprolib/envs/path_following.py
+      - src/reprolib/envs/car.py
+      - src/reprolib/envs/assets/ackermann_car.urdf
+      - src/reprolib/envs/mariner.py
+      - src/reprolib/envs/bullet.py
+      - src/reprolib/paths.py
+      - src/reprolib/plotting.py
+    params:
+      - r3_20_car_from_scratch
+    outs:
+      - data/r3/car_straight
+      - data/r3/car_curved
+      - reports/tables/r3_car_training.csv: {cache: false}
+      - reports/tables/r3_car_training.md: {cache: false}
+      - reports/tables/r3_car_performance.csv: {cache: false}
+      - reports/tables/r3_car_performance.md: {cache: false}
+      - reports/figures/r3_fig21_car_straight_training.png: {cache: false}
+      - reports/figures/r3_fig22_car_learning_progress.png: {cache: false}
+      - reports/figures/r3_fig23_car_straight_performance.png: {cache: false}
+      - reports/figures/r3_fig24_car_curved_training.png: {cache: false}
+      - reports/figures/r3_fig25_car_curved_performance.png: {cache: false}
+    metrics:
+      - reports/metrics/r3_20_car_from_scratch.json: {cache: false}
+
+  r3_30_ship_from_scratch:
+    cmd: >-
+      mkdir -p reports/executed/r3 && papermill notebooks/r3/30_ship_from_scratch.ipynb reports/executed/r3/30_ship_from_scratch.ipynb
+      -k python3 --log-level WARNING --no-progress-bar
+      -p output_root .
+      -p seed ${r3_30_ship_from_scratch.seed}
+      -p n_seeds ${r3_30_ship_from_scratch.n_seeds}
+      -p episodes ${r3_30_ship_from_scratch.episodes}
+      -p n_workers ${r3_30_ship_from_scratch.n_workers}
+      -p snapshot_every ${r3_30_ship_from_scratch.snapshot_every}
+    deps:
+      - notebooks/r3/30_ship_from_scratch.ipynb
+      - src/reprolib/experiments/r3_path_following.py
+      - src/reprolib/rl/a3c.py
+      - src/reprolib/envs/path_following.py
+      - src/reprolib/envs/car.py
+      - src/reprolib/envs/assets/ackermann_car.urdf
+      - src/reprolib/envs/mariner.py
+      - src/reprolib/envs/bullet.py
+      - src/reprolib/paths.py
+      - src/reprolib/plotting.py
+    params:
+      - r3_30_ship_from_scratch
+    outs:
+      - data/r3/ship_straight
+      - data/r3/ship_curved
+      - data/r3/ship_straight_1s
+      - data/r3/ship_straight_narrow
+      - data/r3/ship_straight_uniform
+      - reports/tables/r3_ship_training.csv: {cache: false}
+      - reports/tables/r3_ship_training.md: {cache: false}
+      - reports/tables/r3_ship_performance.csv: {cache: false}
+      - reports/tables/r3_ship_performance.md: {cache: false}
+      - reports/figures/r3_fig26_ship_training_10s.png: {cache: false}
+      - reports/figures/r3_fig29_ship_training_1s.png: {cache: false}
+      - reports/figures/r3_sec5_2_ship_narrow_gaussian_training.png: {cache: false}
+      - reports/figures/r3_sec5_reward_shape_training.png: {cache: false}
+      - reports/figures/r3_fig27_ship_straight_performance.png: {cache: false}
+      - reports/figures/r3_fig28_ship_curved_performance.png: {cache: false}
+      - reports/figures/r3_fig30_ship_straight_1s_performance.png: {cache: false}
+      - reports/figures/r3_sec5_2_ship_narrow_gaussian_performance.png: {cache: false}
+    metrics:
+      - reports/metrics/r3_30_ship_from_scratch.json: {cache: false}
+
+  r3_40_transfer_and_timing:
+    cmd: >-
+      mkdir -p reports/executed/r3 && papermill notebooks/r3/40_transfer_and_timing.ipynb reports/executed/r3/40_transfer_and_timing.ipynb
+      -k python3 --log-level WARNING --no-progress-bar
+      -p output_root .
+      -p seed ${r3_40_transfer_and_timing.seed}
+      -p n_seeds ${r3_40_transfer_and_timing.n_seeds}
+      -p episodes ${r3_40_transfer_and_timing.episodes}
+      -p n_workers ${r3_40_transfer_and_timing.n_workers}
+      -p snapshot_every ${r3_40_transfer_and_timing.snapshot_every}
+      -p timing_episodes ${r3_40_transfer_and_timing.timing_episodes}
+    deps:
+      - notebooks/r3/40_transfer_and_timing.ipynb
+      - data/r3/ship_straight
+      - data/r3/car_straight
+      - data/paper_values/r3_transfer_learning_timing.csv
+      - src/reprolib/experiments/r3_path_following.py
+      - src/reprolib/rl/a3c.py
+      - src/reprolib/envs/path_following.py
+      - src/reprolib/envs/car.py
+      - src/reprolib/envs/assets/ackermann_car.urdf
+      - src/reprolib/envs/mariner.py
+      - src/reprolib/envs/bullet.py
+      - src/reprolib/paths.py
+      - src/reprolib/plotting.py
+    params:
+      - r3_40_transfer_and_timing
+    outs:
+      - data/r3/car_finetune
+      - reports/tables/r3_transfer_training.csv: {cache: false}
+      - reports/tables/r3_transfer_training.md: {cache: false}
+      - reports/tables/r3_transfer_performance.csv: {cache: false}
+      - reports/tables/r3_transfer_performance.md: {cache: false}
+      - reports/tables/r3_table2_timing_per_step.csv: {cache: false}
+      - reports/tables/r3_table2_timing_per_step.md: {cache: false}
+      - reports/tables/r3_transfer_learning_timing.csv: {cache: false}
+      - reports/tables/r3_transfer_learning_timing.md: {cache: false}
+      - reports/figures/r3_fig31_finetune_training.png: {cache: false}
+      - reports/figures/r3_fig32_zero_shot_transfer.png: {cache: false}
+      - reports/figures/r3_fig33_finetuned_performance.png: {cache: false}
+    metrics:
+      - reports/metrics/r3_40_transfer_and_timing.json: {cache: false}
+
+  r3_50_steering_penalty:
+    cmd: >-
+      mkdir -p reports/executed/r3 && papermill notebooks/r3/50_steering_penalty.ipynb reports/executed/r3/50_steering_penalty.ipynb
+      -k python3 --log-level WARNING --no-progress-bar
+      -p output_root .
+      -p seed ${r3_50_steering_penalty.seed}
+      -p episodes_car ${r3_50_steering_penalty.episodes_car}
+      -p episodes_ship ${r3_50_steering_penalty.episodes_ship}
+      -p n_workers ${r3_50_steering_penalty.n_workers}
+      -p snapshot_every ${r3_50_steering_penalty.snapshot_every}
+    deps:
+      - notebooks/r3/50_steering_penalty.ipynb
+      - data/r3/car_straight
+      - data/r3/ship_curved
+      - src/reprolib/experiments/r3_path_following.py
+      - src/reprolib/rl/a3c.py
+      - src/reprolib/envs/path_following.py
+      - src/reprolib/envs/car.py
+      - src/reprolib/envs/assets/ackermann_car.urdf
+      - src/reprolib/envs/mariner.py
+      - src/reprolib/envs/bullet.py
+      - src/reprolib/paths.py
+      - src/reprolib/plotting.py
+    params:
+      - r3_50_steering_penalty
+    outs:
+      - data/r3/car_straight_beta01
+      - data/r3/ship_curved_beta04
+      - reports/tables/r3_penalty_training.csv: {cache: false}
+      - reports/tables/r3_penalty_training.md: {cache: false}
+      - reports/tables/r3_penalty_performance.csv: {cache: false}
+      - reports/tables/r3_penalty_performance.md: {cache: false}
+      - reports/figures/r3_fig34_steering_penalty_car.png: {cache: false}
+      - reports/figures/r3_fig35_penalty_circling_ship.png: {cache: false}
+    metrics:
+      - reports/metrics/r3_50_steering_penalty.json: {cache: false}
+
   benchmarks:
     cmd:
       - python benchmarks/cartpole_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}
       - python benchmarks/cmaes_population_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed} --depths 1
+      - python benchmarks/a3c_workers.py --episodes-per-worker ${benchmarks.a3c_episodes_per_worker} --seed ${benchmarks.seed}
     deps:
       - benchmarks/cartpole_rollout.py
       - benchmarks/cmaes_population_rollout.py
+      - benchmarks/a3c_workers.py
+      - src/reprolib/rl/a3c.py
+      - src/reprolib/envs/path_following.py
+      - src/reprolib/envs/car.py
+      - src/reprolib/envs/mariner.py
+      - src/reprolib/experiments/r3_vehicles.py
       - src/reprolib/envs/cartpole.py
       - src/reprolib/policies/nn.py
       - src/reprolib/policies/cmaes.py
@@ -160,6 +404,9 @@ stages:
       - reports/benchmarks/cartpole_batched_rollout.json: {cache: false}
       - reports/benchmarks/cmaes_population_rollout.json: {cache: false}
       - reports/benchmarks/r1_dataset_generation.json: {cache: false}
+      - reports/benchmarks/a3c_workers_car.json: {cache: false}
+      - reports/benchmarks/a3c_workers_ship.json: {cache: false}
+      - reports/benchmarks/r3_env_step_cost.json: {cache: false}
 
   report:
     cmd: python -m reprolib.pipeline.report
@@ -196,6 +443,56 @@ stages:
       - reports/benchmarks/cartpole_batched_rollout.json
       - reports/benchmarks/cmaes_population_rollout.json
       - reports/benchmarks/r1_dataset_generation.json
+      - reports/tables/r2_dataset_scenarios.csv
+      - reports/tables/r2_table2_1_position_range.csv
+      - reports/tables/r2_table2_2_velocity_range.csv
+      - reports/tables/r2_dataset_class_balance.csv
+      - reports/figures/r2_fig2_2_position_distribution.png
+      - reports/figures/r2_fig2_3_delta_distribution.png
+      - reports/metrics/r2_10_lane_dataset.json
+      - reports/tables/r3_sec4_1_car.csv
+      - reports/tables/r3_sec4_2_mariner_turn.csv
+      - reports/tables/r3_sec4_10_start_draws.csv
+      - reports/tables/r3_env_step_cost.csv
+      - reports/figures/r3_sec4_1_car.png
+      - reports/figures/r3_sec4_2_mariner_turn.png
+      - reports/figures/r3_sec4_10_start_draws.png
+      - reports/metrics/r3_10_vehicles.json
+      - reports/tables/r3_car_training.csv
+      - reports/tables/r3_car_performance.csv
+      - reports/figures/r3_fig21_car_straight_training.png
+      - reports/figures/r3_fig22_car_learning_progress.png
+      - reports/figures/r3_fig23_car_straight_performance.png
+      - reports/figures/r3_fig24_car_curved_training.png
+      - reports/figures/r3_fig25_car_curved_performance.png
+      - reports/metrics/r3_20_car_from_scratch.json
+      - reports/tables/r3_ship_training.csv
+      - reports/tables/r3_ship_performance.csv
+      - reports/figures/r3_fig26_ship_training_10s.png
+      - reports/figures/r3_fig29_ship_training_1s.png
+      - reports/figures/r3_sec5_2_ship_narrow_gaussian_training.png
+      - reports/figures/r3_sec5_reward_shape_training.png
+      - reports/figures/r3_fig27_ship_straight_performance.png
+      - reports/figures/r3_fig28_ship_curved_performance.png
+      - reports/figures/r3_fig30_ship_straight_1s_performance.png
+      - reports/figures/r3_sec5_2_ship_narrow_gaussian_performance.png
+      - reports/metrics/r3_30_ship_from_scratch.json
+      - reports/tables/r3_transfer_training.csv
+      - reports/tables/r3_transfer_performance.csv
+      - reports/tables/r3_table2_timing_per_step.csv
+      - reports/tables/r3_transfer_learning_timing.csv
+      - reports/figures/r3_fig31_finetune_training.png
+      - reports/figures/r3_fig32_zero_shot_transfer.png
+      - reports/figures/r3_fig33_finetuned_performance.png
+      - reports/metrics/r3_40_transfer_and_timing.json
+      - reports/tables/r3_penalty_training.csv
+      - reports/tables/r3_penalty_performance.csv
+      - reports/figures/r3_fig34_steering_penalty_car.png
+      - reports/figures/r3_fig35_penalty_circling_ship.png
+      - reports/metrics/r3_50_steering_penalty.json
+      - reports/benchmarks/a3c_workers_car.json
+      - reports/benchmarks/a3c_workers_ship.json
+      - reports/benchmarks/r3_env_step_cost.json
     outs:
       - reports/README.md: {cache: false}
       - reports/claims.csv: {cache: false}

@@ -5,6 +5,7 @@ r1_10_cartpole_lqr:
 
 benchmarks:
   repeats: 1
+  a3c_episodes_per_worker: 2
 
 r1_20_cartpole_trajectories:
   n_train: 8
@@ -26,3 +27,34 @@ r1_40_cartpole_more_data:
   n_seeds: 1
   trajectory_epochs: 3
   n_boot: 1000
+
+r2_10_lane_dataset:
+  n_scenarios: 3
+  n_steps: 200
+
+r3_10_vehicles:
+  drive_seconds: 6.0
+  n_resets: 50
+  cost_steps: 200
+
+r3_20_car_from_scratch:
+  n_seeds: 1
+  episodes_straight: 12
+  episodes_curved: 12
+  snapshot_every: 6
+
+r3_30_ship_from_scratch:
+  n_seeds: 1
+  episodes: 12
+  snapshot_every: 6
+
+r3_40_transfer_and_timing:
+  n_seeds: 1
+  episodes: 12
+  snapshot_every: 6
+  timing_episodes: 4
+
+r3_50_steering_penalty:
+  episodes_car: 12
+  episodes_ship: 12
+  snapshot_every: 6

@@ -575,11 +575,11 @@ def _flatten_info(info: dict) -> dict:
 
 
 def evaluate(actor: Actor, env_id: str, env_kwargs: dict | None = None, n_episodes: int = 1, seed: int = 0,
-             deterministic: bool = True) -> pd.DataFrame:
+             deterministic: bool = True, reset_options: dict | None = None) -> pd.DataFrame:
     """Per-step log of ``n_episodes`` episodes: ``episode, step, obs_i, action_i, reward`` and the numeric
     ``info`` entries after the step (1-D arrays as ``key_i``). ``obs_i`` is the observation the action was
     chosen from. Episode ``k`` resets with seed ``seed + k``; ``deterministic=False`` samples the Gaussian
-    with a generator seeded by ``seed``."""
+    with a generator seeded by ``seed``; ``reset_options`` go to every ``reset`` (e.g. a fixed start)."""
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
     env = make_env(env_id, env_kwargs)
@@ -588,7 +588,7 @@ def evaluate(actor: Actor, env_id: str, env_kwargs: dict | None = None, n_episod
     rows = []
     actor.eval()
     for k in range(n_episodes):
-        obs, _ = env.reset(seed=int(seed) + k)
+        obs, _ = env.reset(seed=int(seed) + k, options=reset_options)
         over, t = False, 0
         while not over:
             a = actor.act(obs, deterministic=deterministic, generator=generator)

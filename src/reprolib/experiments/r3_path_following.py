@@ -1,0 +1,421 @@
+"""R3 (sections 5.1-5.5): A3C path following with the car and the Mariner, transfer learning, the
+steering-rate penalty and the time usage (notebooks ``r3/10`` ... ``r3/50``).
+
+A *run* is one A3C training of one :class:`RunSpec` with one seed, written to
+``data/r3/<name>/seed<k>/`` (one directory per configuration, so each stage owns its own outputs):
+
+- ``episodes.csv`` -- the A3C episode records (:data:`reprolib.rl.a3c.RECORD_COLUMNS`) plus ``run``,
+  ``seed`` and ``elapsed_s`` (seconds since the run started, over all its chunks);
+- ``a3c_latest.pt`` -- the final global networks and optimiser state (:func:`reprolib.rl.a3c.train`'s
+  checkpoint; ``init_from`` runs start from another run's);
+- ``actor_ep<NNNNN>.pt`` -- actor snapshots every ``snapshot_every`` episodes (``00000``: the initial
+  weights), for the "progress of learning" figures.
+
+A run trains in chunks of ``snapshot_every`` episodes, each resuming from the previous chunk's checkpoint
+(networks, both Adam states, episode records); a resumed chunk reseeds its workers from (seed, episodes
+done), so a chunked run is as reproducible as an unchunked one (see :mod:`reprolib.rl.a3c`).
+
+Convergence rule (section 5.5 needs "episodes to converge", the report gives no rule): the first episode
+at which the moving average (window :data:`WINDOW` episodes, in finishing order) of the scaled episode
+reward reaches :data:`LEVEL` x a target; the target is the run's own plateau (mean of its last
+:data:`PLATEAU_LAST` episodes) for from-scratch runs, and the car-from-scratch plateau for the fine-tuned
+car (so "reaches the from-scratch level" is measured against the same bar).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from tqdm.auto import tqdm
+
+from pydantic import NonNegativeInt, PositiveInt
+
+from ..envs import path_following as pf
+from ..pipeline.artifacts import atomic_path
+from ..pipeline.params import notebook_params
+from ..pipeline.provenance import PROJECT_ROOT
+from ..rl import a3c
+
+VEHICLE_ENVS = {"car": "reprolib/CarPath-v0", "ship": "reprolib/MarinerPath-v0"}
+VEHICLE_NAMES = {"car": "Manta", "ship": "Mariner"}   # the report's names (our car stands in for the Manta)
+RUNS_DIR = "data/r3"
+WINDOW = 50
+LEVEL = 0.95
+PLATEAU_LAST = 100
+STEPS_PER_EPISODE = pf.EPISODE_STEPS
+STEER_LIMIT = {"car": math.radians(30.0), "ship": pf.RUDDER_MAX}   # rad, the command a = 1
+# the fixed start of every performance episode (section 4.10's ranges: the largest offset, 30 deg)
+PERFORMANCE_START = {"car": {"offset": 5.0, "heading": math.radians(30.0)},
+                     "ship": {"offset": 100.0, "heading": math.radians(30.0)}}
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One training configuration. ``dt`` is the ship's control step (s; the car's is fixed at 0.1 s),
+    ``width`` the Gaussian reward's sigma in network units, ``beta`` the steering-rate penalty (eq. 34),
+    ``init_from`` the name of the run (same seed) whose final networks start this one."""
+
+    name: str
+    vehicle: str
+    path: str = "straight"
+    dt: float = 10.0
+    width: float = pf.GAUSSIAN_WIDTH
+    reward: str = "gaussian"
+    beta: float = 0.0
+    init_from: str | None = None
+
+    def __post_init__(self):
+        if self.vehicle not in VEHICLE_ENVS:
+            raise ValueError(f"unknown vehicle {self.vehicle!r}; allowed: {', '.join(VEHICLE_ENVS)}")
+        if self.path not in ("straight", "curved"):
+            raise ValueError(f"unknown path {self.path!r}; allowed: straight, curved")
+        if self.reward not in pf.REWARDS:
+            raise ValueError(f"unknown reward {self.reward!r}; allowed: {', '.join(pf.REWARDS)}")
+
+    @property
+    def env_id(self) -> str:
+        return VEHICLE_ENVS[self.vehicle]
+
+    @property
+    def env_kwargs(self) -> dict:
+        kwargs = {"path": self.path, "reward": self.reward, "width": self.width, "beta": self.beta}
+        if self.vehicle == "ship":
+            kwargs["dt"] = self.dt
+        return kwargs
+
+    @property
+    def e_scale(self) -> float:
+        """Metres of cross-track error per network unit (ship: 200)."""
+        return 1.0 if self.vehicle == "car" else pf.P.SHIP_SCALE
+
+
+# The runs of the R3 stages (sections 5.1-5.4); each name is also its directory under data/r3/.
+SPECS = {spec.name: spec for spec in (
+    RunSpec("car_straight", "car"),                                    # 5.1, Figures 21-23
+    RunSpec("car_curved", "car", path="curved"),                       # 5.1, Figures 24-25
+    RunSpec("ship_straight", "ship"),                                  # 5.2, Figures 26-27
+    RunSpec("ship_curved", "ship", path="curved"),                     # 5.2, Figures 26, 28
+    RunSpec("ship_straight_1s", "ship", dt=1.0),                       # 5.2, Figures 29-30
+    RunSpec("ship_straight_narrow", "ship", width=0.5),                # 5.2, the narrower Gaussian
+    RunSpec("ship_straight_uniform", "ship", reward="uniform"),        # 5 / Figure 15, uniform reward
+    RunSpec("car_finetune", "car", init_from="ship_straight"),         # 5.3, Figures 31, 33
+    RunSpec("car_straight_beta01", "car", beta=0.1),                   # 5.4, Figure 34
+    RunSpec("ship_curved_beta04", "ship", path="curved", beta=0.4),    # 5.4, Figure 35
+)}
+
+
+@notebook_params
+class CarFromScratchParams:
+    """``r3/20_car_from_scratch`` (section 5.1)."""
+    seed: NonNegativeInt = 0            # seed k of a run is seed + k
+    n_seeds: PositiveInt = 1            # straight-path seeds (paper profile: 3)
+    episodes_straight: PositiveInt = 12
+    episodes_curved: PositiveInt = 12
+    n_workers: PositiveInt = 2          # A3C worker processes
+    snapshot_every: PositiveInt = 6     # episodes per chunk / actor snapshot
+    output_root: str = "scratch"
+
+
+@notebook_params
+class ShipFromScratchParams:
+    """``r3/30_ship_from_scratch`` (section 5.2 and the reward shapes of section 5)."""
+    seed: NonNegativeInt = 0
+    n_seeds: PositiveInt = 1            # straight-path (10 s) seeds (paper profile: 3)
+    episodes: PositiveInt = 12          # per run
+    n_workers: PositiveInt = 2
+    snapshot_every: PositiveInt = 6
+    output_root: str = "scratch"
+
+
+@notebook_params
+class TransferParams:
+    """``r3/40_transfer_and_timing`` (sections 5.3 and 5.5, Table 2)."""
+    seed: NonNegativeInt = 0
+    n_seeds: PositiveInt = 1            # fine-tuned seeds; seed k starts from ship_straight seed k
+    episodes: PositiveInt = 12          # car fine-tuning episodes
+    n_workers: PositiveInt = 2
+    snapshot_every: PositiveInt = 6
+    timing_episodes: PositiveInt = 4    # per vehicle and worker count, for Table 2
+    output_root: str = "scratch"
+
+
+@notebook_params
+class SteeringPenaltyParams:
+    """``r3/50_steering_penalty`` (section 5.4)."""
+    seed: NonNegativeInt = 0
+    episodes_car: PositiveInt = 12
+    episodes_ship: PositiveInt = 12
+    n_workers: PositiveInt = 2
+    snapshot_every: PositiveInt = 6
+    output_root: str = "scratch"
+
+
+def seeds_of(params, n_seeds: int | None = None) -> list[int]:
+    return [params.seed + k for k in range(params.n_seeds if n_seeds is None else n_seeds)]
+
+
+def run_dir(root: Path | str, name: str, seed: int) -> Path:
+    return Path(root) / RUNS_DIR / name / f"seed{seed}"
+
+
+def snapshot_name(episode: int) -> str:
+    return f"actor_ep{episode:05d}.pt"
+
+
+def config_for(spec: RunSpec, seed: int, n_workers: int, episodes: int, **kwargs) -> a3c.A3CConfig:
+    return a3c.A3CConfig(env_id=spec.env_id, env_kwargs=spec.env_kwargs, n_workers=n_workers,
+                         max_episodes=episodes, seed=seed, **kwargs)
+
+
+def _save_actor(path: Path, actor: a3c.Actor) -> None:
+    with atomic_path(path) as tmp:
+        torch.save({k: v.detach().clone() for k, v in actor.state_dict().items()}, tmp)
+
+
+def train_run(spec: RunSpec, seed: int, episodes: int, n_workers: int, root: Path | str = ".",
+              snapshot_every: int = 100, progress: bool = True) -> pd.DataFrame:
+    """Train ``spec`` with ``seed`` for ``episodes`` episodes (in chunks, see the module docstring) and
+    return its episode records; writes the run directory (an earlier one of the same name is replaced)."""
+    if episodes < 1 or snapshot_every < 1 or n_workers < 1:
+        raise ValueError(f"episodes, snapshot_every and n_workers must be >= 1, got {episodes}, "
+                         f"{snapshot_every}, {n_workers}")
+    out = run_dir(root, spec.name, seed)
+    init = None
+    if spec.init_from is not None:
+        init = a3c.checkpoint_path(run_dir(root, spec.init_from, seed))
+        if not init.exists():
+            raise FileNotFoundError(f"run {spec.name} starts from {spec.init_from} seed {seed}, but {init} "
+                                    f"does not exist: run that stage first")
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    if init is None:   # the initial weights, exactly as train() draws them
+        torch.manual_seed(seed)
+        actor, _ = a3c.build_networks(config_for(spec, seed, n_workers, episodes), 4, 1)
+    else:
+        actor = load_actor_weights(init)
+    _save_actor(out / snapshot_name(0), actor)
+    done, elapsed, frames = 0, 0.0, []
+    bar = tqdm(total=episodes, desc=f"{spec.name} seed {seed}", unit="episode", disable=not progress)
+    while done < episodes:
+        target = min(done + snapshot_every, episodes)
+        config = config_for(spec, seed, n_workers, target, checkpoint_dir=str(out), checkpoint_every=snapshot_every,
+                            resume=done > 0, init_weights=str(init) if done == 0 and init is not None else None)
+        result = a3c.train(config)
+        new = result.episodes.iloc[done:].copy()
+        new["elapsed_s"] = elapsed + new.wall_s
+        frames.append(new)
+        elapsed += result.wall_s
+        done = target
+        _save_actor(out / snapshot_name(done), result.actor)
+        bar.update(len(new))
+    bar.close()
+    records = pd.concat(frames, ignore_index=True)
+    records.insert(0, "seed", seed)
+    records.insert(0, "run", spec.name)
+    with atomic_path(out / "episodes.csv") as tmp:
+        records.to_csv(tmp, index=False)
+    return records
+
+
+def load_actor_weights(path: Path | str) -> a3c.Actor:
+    """An actor (Table 1 sizes) from a checkpoint (``a3c_latest.pt``) or an actor snapshot."""
+    state = torch.load(Path(path), map_location="cpu", weights_only=True)
+    state = state.get("actor", state)
+    trunk = sorted((int(k.split(".")[1]), v) for k, v in state.items() if k.startswith("trunk.") and k.endswith("weight"))
+    obs_dim, act_dim = trunk[0][1].shape[1], state["mu.weight"].shape[0]
+    actor = a3c.Actor(obs_dim, act_dim, hidden=tuple(v.shape[0] for _, v in trunk))
+    actor.load_state_dict(state)
+    return actor
+
+
+def load_records(root: Path | str, name: str, seed: int) -> pd.DataFrame:
+    path = run_dir(root, name, seed) / "episodes.csv"
+    if not path.exists():
+        raise FileNotFoundError(f"no records of run {name} seed {seed} at {path}: run its stage first")
+    return pd.read_csv(path)
+
+
+def final_actor(root: Path | str, name: str, seed: int) -> a3c.Actor:
+    return load_actor_weights(a3c.checkpoint_path(run_dir(root, name, seed)))
+
+
+def snapshots(root: Path | str, name: str, seed: int) -> dict[int, Path]:
+    """``episode -> actor snapshot`` of a run, in episode order."""
+    paths = sorted(run_dir(root, name, seed).glob("actor_ep*.pt"))
+    return {int(p.stem.removeprefix("actor_ep")): p for p in paths}
+
+
+# -------------------------------------------------------------------------------- curves and rules
+
+def moving_average(values, window: int = WINDOW) -> np.ndarray:
+    """Trailing moving average (the first ``window - 1`` entries average what exists so far)."""
+    v = np.asarray(values, dtype=float)
+    c = np.cumsum(np.insert(v, 0, 0.0))
+    n = np.minimum(np.arange(1, len(v) + 1), window)
+    return (c[1:] - c[np.arange(1, len(v) + 1) - n]) / n
+
+
+def plateau(scaled_reward, last: int = PLATEAU_LAST) -> float:
+    """Mean scaled reward of the last ``last`` episodes."""
+    v = np.asarray(scaled_reward, dtype=float)
+    return float(v[-last:].mean())
+
+
+def convergence_episode(scaled_reward, target: float, level: float = LEVEL, window: int = WINDOW) -> float:
+    """Episodes (a count, 1-based) until the moving average first reaches ``level * target``; NaN if never.
+    The first ``window - 1`` episodes are not eligible (their average is over fewer episodes)."""
+    ma = moving_average(scaled_reward, window)
+    hit = np.flatnonzero(ma[window - 1:] >= level * target)
+    return float(hit[0] + window) if len(hit) else float("nan")
+
+
+# ------------------------------------------------------------------------------------ performance
+
+def performance(spec: RunSpec, actor: a3c.Actor, start: dict | None = None, seed: int = 0,
+                vehicle: str | None = None) -> pd.DataFrame:
+    """One deterministic episode of ``actor`` on ``spec``'s env (or the same path on ``vehicle``, for
+    zero-shot transfer) from :data:`PERFORMANCE_START`; per-step log with time ``t_s`` and ``e_m``."""
+    if vehicle is not None and vehicle != spec.vehicle:
+        spec = dataclasses.replace(spec, vehicle=vehicle, init_from=None)
+    start = PERFORMANCE_START[spec.vehicle] if start is None else start
+    log = a3c.evaluate(actor, spec.env_id, spec.env_kwargs, n_episodes=1, seed=seed, reset_options=start)
+    dt = 0.1 if spec.vehicle == "car" else spec.dt
+    log.insert(2, "t_s", (log.step + 1) * dt)
+    log["e_m"] = log.e
+    if spec.vehicle == "car":
+        log["command_rad"], log["actual_rad"] = log.steer_command, log.steer
+        log["x_m"], log["y_m"], log["psi_rad"] = log.pose_0, log.pose_1, log.pose_2
+    else:
+        log["command_rad"], log["actual_rad"] = log.ui, log.rudder
+        log["x_m"], log["y_m"], log["psi_rad"] = log.state_3, log.state_4, log.state_5
+    return log
+
+
+def performance_metrics(log: pd.DataFrame, spec: RunSpec, n_path_points: int | None = None) -> dict:
+    """Settled tracking and steering statistics of one performance episode.
+
+    ``settled``: the second half of the episode. ``e_*_net`` are in network units (ship: e / 200).
+    ``chatter``: mean |a_t - a_{t-1}| of the normalised command; ``actual_chatter`` the same of the actual
+    steering (rudder) divided by its limit (30 deg car, 40 deg ship). ``total_turn_deg``: |net heading change|
+    over the episode; with ``path_progress`` (final closest path index / last index) it detects circling."""
+    half = log.iloc[len(log) // 2:]
+    a = log.action_0.to_numpy()
+    psi = np.unwrap(log.psi_rad.to_numpy())
+    out = {
+        "settled_mean_abs_e_m": float(half.e_m.abs().mean()),
+        "settled_max_abs_e_m": float(half.e_m.abs().max()),
+        "max_abs_e_m": float(log.e_m.abs().max()),
+        "mean_abs_command": float(np.abs(a).mean()),
+        "chatter": float(np.abs(np.diff(a, prepend=0.0)).mean()),
+        "share_full_command": float((np.abs(a) > 0.95).mean()),
+        "mean_abs_actual_rad": float(log.actual_rad.abs().mean()),
+        "actual_chatter": float(np.abs(np.diff(log.actual_rad.to_numpy() / STEER_LIMIT[spec.vehicle],
+                                               prepend=0.0)).mean()),
+        "total_turn_deg": float(abs(math.degrees(psi[-1] - psi[0]))),
+        "episode_reward": float(log.reward.sum()),
+    }
+    out["settled_mean_abs_e_net"] = out["settled_mean_abs_e_m"] / spec.e_scale
+    out["settled_max_abs_e_net"] = out["settled_max_abs_e_m"] / spec.e_scale
+    if n_path_points is not None:
+        out["path_progress"] = float(log["index"].iloc[-1] / (n_path_points - 1))
+    return out
+
+
+def path_of(spec: RunSpec):
+    """The path ``spec``'s env follows (metres)."""
+    env = a3c.make_env(spec.env_id, spec.env_kwargs)
+    path = env.unwrapped.path
+    env.close()
+    return path
+
+
+def training_row(spec: RunSpec, records: pd.DataFrame, target: float | None = None) -> dict:
+    """Summary of one run's curve: plateau, episodes and elapsed seconds to converge, per-step times."""
+    scaled = records.scaled_reward.to_numpy()
+    own = plateau(scaled)
+    episodes = convergence_episode(scaled, own if target is None else target)
+    wall = float(records.elapsed_s.iloc[int(episodes) - 1]) if np.isfinite(episodes) else float("nan")
+    return {"run": spec.name, "vehicle": spec.vehicle, "path": spec.path,
+            "dt_s": 0.1 if spec.vehicle == "car" else spec.dt, "reward": spec.reward, "width": spec.width,
+            "beta": spec.beta, "init_from": spec.init_from or "", "seed": int(records.seed.iloc[0]),
+            "episodes": len(records), "first_50": float(scaled[:WINDOW].mean()), "plateau": own,
+            "target": own if target is None else target, "episodes_to_converge": episodes,
+            "elapsed_to_converge_s": wall, "elapsed_s": float(records.elapsed_s.iloc[-1]),
+            "step_s": float(records.step_s.mean()), "n_workers": int(records.worker.nunique())}
+
+
+# ------------------------------------------------------------------------------------------ timing
+
+def timing_run(vehicle: str, n_workers: int, episodes: int, seed: int = 0) -> pd.DataFrame:
+    """A short from-scratch A3C run on the straight path, for the per-step timing of Table 2."""
+    spec = RunSpec(f"timing_{vehicle}", vehicle)
+    result = a3c.train(config_for(spec, seed, n_workers, episodes))
+    return result.episodes.assign(model=VEHICLE_NAMES[vehicle], threads=n_workers)
+
+
+def table2(records: pd.DataFrame) -> pd.DataFrame:
+    """Table 2 from episode records with ``model`` and ``threads`` columns: mean and sd over episodes of
+    the per-step times; ``cpu_share`` = CPU time / wall time of a worker (1: it had a core to itself)."""
+    s = a3c.timing_summary(records, by=["model", "threads"])
+    names = {"step_s": "total", "algorithm_s": "algorithm", "simulation_s": "simulation", "action_s": "action",
+             "sensors_s": "sensors", "env_s": "env_total"}
+    table = s[["model", "threads"]].copy()
+    for col, name in names.items():
+        table[f"{name}_s"] = s[f"{col}_mean"]
+        table[f"{name}_sd"] = s[f"{col}_std"]
+    table["cpu_share"] = s.cpu_s_mean / s.step_s_mean
+    table["episodes"] = records.groupby(["model", "threads"]).size().to_numpy()
+    return table.sort_values(["model", "threads"], ascending=[False, False]).reset_index(drop=True)
+
+
+def paper_table(name: str) -> pd.DataFrame:
+    """A published table of R3 as the project stores it (``data/paper_values/<name>.csv``)."""
+    return pd.read_csv(PROJECT_ROOT / "data/paper_values" / f"{name}.csv")
+
+
+def transfer_timing(car: pd.DataFrame, ship: pd.DataFrame, finetune: pd.DataFrame,
+                    paper: pd.DataFrame) -> pd.DataFrame:
+    """Section 5.5's computation from our runs. ``car``/``ship``/``finetune``: rows of
+    :func:`training_row` (one per seed); ``paper``: ``r3_transfer_learning_timing`` as published.
+
+    Per scenario: episodes to converge (mean over seeds), steps per worker (episodes x 300 / workers),
+    our mean seconds per worker step, their product ``total_time_s`` (the report's formula), the measured
+    elapsed seconds until convergence (mean over seeds), and ``paper_priced_total_s``: our episode counts
+    priced at the report's per-step cost and thread count for that vehicle."""
+    price = {"car": paper.iloc[0], "ship": paper.iloc[1]}   # rows: Manta from scratch, Mariner from scratch
+    ship_s_per_step = price["ship"].total_time_s / (price["ship"].episodes * STEPS_PER_EPISODE / 8)
+    paper_cost = {"car": (price["car"].threads, price["car"].seconds_per_step), "ship": (8, ship_s_per_step)}
+    rows = []
+    for scenario, vehicle, df in ((paper.scenario[0], "car", car), (paper.scenario[1], "ship", ship),
+                                  (paper.scenario[2], "car", finetune)):
+        episodes = float(df.episodes_to_converge.mean())
+        workers = int(df.n_workers.iloc[0])
+        threads, cost = paper_cost[vehicle]
+        rows.append({"scenario": scenario, "vehicle": VEHICLE_NAMES[vehicle], "episodes": episodes,
+                     "episodes_sd": float(df.episodes_to_converge.std(ddof=1)) if len(df) > 1 else float("nan"),
+                     "n_seeds": len(df), "steps_per_episode": STEPS_PER_EPISODE, "threads": workers,
+                     "steps_per_thread": episodes * STEPS_PER_EPISODE / workers,
+                     "seconds_per_step": float(df.step_s.mean()),
+                     "measured_s": float(df.elapsed_to_converge_s.mean()),
+                     "paper_priced_total_s": episodes * STEPS_PER_EPISODE / threads * cost})
+        rows[-1]["total_time_s"] = rows[-1]["steps_per_thread"] * rows[-1]["seconds_per_step"]
+    total = {k: rows[1][k] + rows[2][k] for k in ("total_time_s", "measured_s", "paper_priced_total_s")}
+    rows.append({"scenario": paper.scenario[3], "vehicle": "Mariner then Manta", **total})
+    table = pd.DataFrame(rows)
+    cols = ["scenario", "vehicle", "episodes", "episodes_sd", "n_seeds", "steps_per_episode", "threads",
+            "steps_per_thread", "seconds_per_step", "total_time_s", "measured_s", "paper_priced_total_s"]
+    return table[cols]
+
+
+def speedups(timing: pd.DataFrame) -> dict:
+    """Car-from-scratch time over the transfer total, for each way of counting time."""
+    scratch, total = timing.iloc[0], timing.iloc[3]
+    return {f"transfer_speedup_{k}": float(scratch[col] / total[col])
+            for k, col in (("formula", "total_time_s"), ("measured", "measured_s"),
+                           ("paper_priced", "paper_priced_total_s"))}
