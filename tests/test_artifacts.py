@@ -58,3 +58,21 @@ def test_json_writer_keeps_non_finite_values_as_strings(tmp_path):
 
 def test_stage_name():
     assert stage_name("notebooks/r3/20_a3c_car.ipynb") == "r3_20_a3c_car"
+
+
+def test_write_npz_is_byte_stable_and_loadable(tmp_path, monkeypatch):
+    """The same arrays give the same bytes even when written at another time (np.savez stamps the time)."""
+    import time as time_module
+
+    from reprolib.pipeline.artifacts import write_npz
+
+    arrays = {"a": np.arange(6.0).reshape(2, 3), "names": np.array(["x", "y"]), "k": np.int64(3)}
+    first = write_npz(tmp_path / "a.npz", arrays).read_bytes()
+    monkeypatch.setattr(time_module, "time", lambda: 2e9)        # 2033: a later clock
+    monkeypatch.setattr(time_module, "localtime", lambda *a: time_module.gmtime(2e9))
+    assert write_npz(tmp_path / "b.npz", arrays).read_bytes() == first
+    with np.load(tmp_path / "b.npz", allow_pickle=False) as z:
+        assert list(z.keys()) == ["a", "names", "k"]
+        np.testing.assert_array_equal(z["a"], arrays["a"])
+        assert z["names"].tolist() == ["x", "y"] and z["k"] == 3
+    assert not list(tmp_path.glob(".*.tmp"))

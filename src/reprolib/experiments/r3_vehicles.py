@@ -104,7 +104,8 @@ def a3c_facts() -> dict:
 
     config = a3c.A3CConfig()
     actor, critic = a3c.build_networks(config, 4, 1)
-    mu, sigma = actor(torch.tensor([[50.0, -50.0, 3.0, -3.0]]))
+    with torch.no_grad():
+        mu, sigma = actor(torch.tensor([[50.0, -50.0, 3.0, -3.0]]))
     return {"a3c_actor_lr": config.actor_lr, "a3c_critic_lr": config.critic_lr, "a3c_gamma": config.gamma,
             "a3c_entropy_beta": config.entropy_beta, "a3c_actor_layers": len(config.actor_hidden),
             "a3c_critic_layers": len(config.critic_hidden), "a3c_actor_width": min(config.actor_hidden),

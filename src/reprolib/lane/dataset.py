@@ -39,7 +39,7 @@ from typing import Iterable, Mapping
 import numpy as np
 import pandas as pd
 
-from reprolib.pipeline.artifacts import atomic_path
+from reprolib.pipeline.artifacts import write_npz
 
 from .behaviour import FLOAT_FIELDS, BehaviourParams
 from .track import Track, wrap_angle
@@ -88,8 +88,7 @@ def save_run(path: Path | str, run: Mapping, scenario) -> Path:
     path = Path(path)
     arrays = _arrays(run, scenario)
     _check(arrays, path)
-    with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        np.savez(f, **arrays)
+    write_npz(path, arrays)
     return path
 
 

@@ -20,7 +20,9 @@ import json
 import math
 import os
 import time
+import zipfile
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 import pandas as pd
@@ -41,6 +43,22 @@ def atomic_path(path: Path | str):
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+# np.savez stamps each zip entry with the current time, so saving the same arrays a second later gives
+# other bytes (and DVC sees a changed output). This writer is np.savez's format with a fixed timestamp.
+_ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
+
+
+def write_npz(path: Path | str, arrays: Mapping) -> Path:
+    """Atomically write ``arrays`` as an uncompressed ``.npz`` (``np.load`` reads it; no pickles) whose
+    bytes depend only on the keys, their order and the arrays."""
+    with atomic_path(path) as tmp:
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+            for key, value in arrays.items():
+                with zf.open(zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_EPOCH), "w", force_zip64=True) as f:
+                    np.lib.format.write_array(f, np.asanyarray(value), allow_pickle=False)
+    return Path(path)
 
 
 def write_text(path: Path | str, text: str) -> Path:
@@ -126,7 +144,5 @@ class Run:
 
     def arrays(self, name: str, **arrays) -> Path:
         """Write NumPy arrays to ``data/<name>.npz`` (uncompressed, keys as given)."""
-        npz = self.path(f"data/{name}.npz")
-        with atomic_path(npz) as tmp, open(tmp, "wb") as f:
-            np.savez(f, **{k: np.asarray(v) for k, v in arrays.items()})
+        npz = write_npz(self.path(f"data/{name}.npz"), {k: np.asarray(v) for k, v in arrays.items()})
         return self.stamp(npz, arrays={k: list(np.shape(v)) for k, v in arrays.items()})

@@ -1,0 +1,94 @@
+"""R3 experiment machinery: convergence rule, section 5.5's arithmetic, runs on disk, performance metrics."""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from reprolib.experiments import r3_path_following as E
+from reprolib.experiments.r3_vehicles import a3c_facts
+
+
+def test_moving_average_and_convergence_rule():
+    np.testing.assert_allclose(E.moving_average([1, 2, 3, 4], window=2), [1, 1.5, 2.5, 3.5])
+    curve = np.r_[np.zeros(100), np.ones(200)]
+    assert E.plateau(curve) == 1.0
+    # window 50: the moving average first reaches 0.95 when 48 of the last 50 are ones -> episode 148
+    assert E.convergence_episode(curve, target=1.0) == 148
+    assert math.isnan(E.convergence_episode(np.zeros(80), target=1.0))
+    # a curve that starts high: the first window - 1 episodes are not eligible
+    assert E.convergence_episode(np.ones(60), target=1.0) == 50
+
+
+def paper_row(vehicle, episodes, workers, step_s):
+    return {"vehicle": vehicle, "episodes_to_converge": episodes, "n_workers": workers, "step_s": step_s,
+            "elapsed_to_converge_s": 1.0}
+
+
+def test_transfer_timing_reproduces_the_reports_arithmetic():
+    """Fed the report's own episode counts, workers and per-step costs, section 5.5's numbers come out."""
+    paper = E.paper_table("r3_transfer_learning_timing")
+    ship_step = 1260 / (500 * 300 / 8)
+    table = E.transfer_timing(pd.DataFrame([paper_row("car", 400, 3, 0.32)]),
+                              pd.DataFrame([paper_row("ship", 500, 8, ship_step)]),
+                              pd.DataFrame([paper_row("car", 100, 3, 0.32)]), paper)
+    assert table.scenario.tolist() == paper.scenario.tolist()
+    np.testing.assert_allclose(table.total_time_s, [12800, 1260, 3200, 4460])
+    np.testing.assert_allclose(table.paper_priced_total_s, [12800, 1260, 3200, 4460])
+    np.testing.assert_allclose(table.steps_per_thread[:3], [40000, 18750, 10000])
+    assert E.speedups(table)["transfer_speedup_formula"] == pytest.approx(12800 / 4460)   # the report's 2.9
+
+
+def test_run_spec_validation_and_env_kwargs():
+    with pytest.raises(ValueError, match="allowed: car, ship"):
+        E.RunSpec("x", "boat")
+    with pytest.raises(ValueError, match="allowed: straight, curved"):
+        E.RunSpec("x", "car", path="zigzag")
+    assert "dt" not in E.SPECS["car_straight"].env_kwargs
+    assert E.SPECS["ship_straight_1s"].env_kwargs["dt"] == 1.0
+    assert E.SPECS["ship_straight"].e_scale == 200.0
+    assert E.SPECS["car_finetune"].init_from == "ship_straight"
+
+
+def test_train_run_errors(tmp_path):
+    with pytest.raises(ValueError, match="episodes"):
+        E.train_run(E.SPECS["ship_straight"], 0, 0, 1, tmp_path)
+    with pytest.raises(FileNotFoundError, match="ship_straight seed 0"):
+        E.train_run(E.SPECS["car_finetune"], 0, 2, 1, tmp_path)
+    with pytest.raises(FileNotFoundError, match="run its stage first"):
+        E.load_records(tmp_path, "car_straight", 0)
+
+
+def test_train_run_writes_records_snapshots_and_a_loadable_actor(tmp_path):
+    spec = E.RunSpec("tiny_ship", "ship")
+    records = E.train_run(spec, 3, 4, 1, tmp_path, snapshot_every=2, progress=False)
+    assert len(records) == 4 and (records.run == "tiny_ship").all() and (records.seed == 3).all()
+    assert records.elapsed_s.is_monotonic_increasing
+    assert list(E.snapshots(tmp_path, "tiny_ship", 3)) == [0, 2, 4]
+    pd.testing.assert_frame_equal(E.load_records(tmp_path, "tiny_ship", 3), records, check_dtype=False)
+    actor = E.final_actor(tmp_path, "tiny_ship", 3)
+    last = E.load_actor_weights(E.snapshots(tmp_path, "tiny_ship", 3)[4])
+    assert all(np.array_equal(a, b) for a, b in zip(actor.state_dict().values(), last.state_dict().values()))
+    # one worker: a chunked run is bit-for-bit repeatable
+    again = E.train_run(spec, 3, 4, 1, tmp_path / "again", snapshot_every=2, progress=False)
+    np.testing.assert_array_equal(again.reward, records.reward)
+
+
+def test_performance_metrics_detect_circling_and_chatter():
+    n = 100
+    t = np.arange(n)
+    psi = np.linspace(0, 4 * np.pi, n)          # two full turns
+    log = pd.DataFrame({"e_m": np.r_[np.full(50, 3.0), np.full(50, 1.0)], "action_0": np.where(t % 2, 1.0, -1.0),
+                        "actual_rad": np.zeros(n), "psi_rad": psi, "reward": np.ones(n), "index": np.full(n, 5)})
+    m = E.performance_metrics(log, E.SPECS["car_straight"], n_path_points=101)
+    assert m["settled_mean_abs_e_m"] == 1.0 and m["max_abs_e_m"] == 3.0
+    assert m["chatter"] == pytest.approx((1 + 2 * 99) / 100)   # |a0 - 0| then |+-2| per step
+    assert m["actual_chatter"] == 0 and m["share_full_command"] == 1.0
+    assert m["total_turn_deg"] == pytest.approx(720.0)
+    assert m["path_progress"] == pytest.approx(0.05)
+
+
+def test_a3c_facts_are_table_1():
+    facts = a3c_facts()
+    assert facts["a3c_actor_width"] == 400 and facts["a3c_critic_width"] == 200
+    assert facts["a3c_gamma"] == 0.95 and facts["a3c_entropy_beta"] == 0.01 and facts["a3c_actor_relu"] == 1
