@@ -31,7 +31,7 @@ def test_transfer_timing_reproduces_the_reports_arithmetic():
     ship_step = 1260 / (500 * 300 / 8)
     table = E.transfer_timing(pd.DataFrame([paper_row("car", 400, 3, 0.32)]),
                               pd.DataFrame([paper_row("ship", 500, 8, ship_step)]),
-                              pd.DataFrame([paper_row("car", 100, 3, 0.32)]), paper)
+                              pd.DataFrame([paper_row("car", 100, 3, 0.32)]), {"car": 0.32, "ship": ship_step}, paper)
     assert table.scenario.tolist() == paper.scenario.tolist()
     np.testing.assert_allclose(table.total_time_s, [12800, 1260, 3200, 4460])
     np.testing.assert_allclose(table.paper_priced_total_s, [12800, 1260, 3200, 4460])

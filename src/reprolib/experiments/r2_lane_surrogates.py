@@ -487,7 +487,9 @@ def timing(models: Mapping[str, Surrogate], n_steps: int, n_scenes: int, seed: i
 
     Columns: ``single_s``, ``single_graph_s`` (GNN graph building, 0 for the others), ``batched_s`` (all scenes),
     ``batched_graph_s``, ``batched_per_scene_s``, ``speedup_single`` / ``speedup_batched`` (simulator seconds per
-    scenario over the surrogate's), ``graph_share_single`` (graph over total seconds), ``ms_per_step_single``."""
+    scenario over the surrogate's), ``graph_share_single`` (graph over total seconds), ``ms_per_step_single``,
+    ``single_forward_s`` / ``forward_share_single`` (bare forward passes alone, the rest of a closed loop being the
+    toolkit's per-step features, scaling and feedback)."""
     for label, v in (("n_steps", n_steps), ("n_scenes", n_scenes), ("repeats", repeats)):
         if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1):
             raise ValueError(f"{label} must be an integer >= 1, got {v!r}")
@@ -508,21 +510,23 @@ def timing(models: Mapping[str, Surrogate], n_steps: int, n_scenes: int, seed: i
     poses = run_poses(run)
     starts = np.linspace(n_past - 1, len(poses) - 1, n_scenes).round().astype(np.int64)
     rows = [{"model": SIMULATOR_KEY, "surrogate": "simulator (PyBullet)", "steps": int(n_steps), "scenes": int(n_scenes),
-             "single_s": sim_s, "single_graph_s": 0.0, "batched_s": sim_s * n_scenes, "batched_graph_s": 0.0}]
+             "single_s": sim_s, "single_graph_s": 0.0, "batched_s": sim_s * n_scenes, "batched_graph_s": 0.0,
+             "single_forward_s": np.nan}]
     with seeded_torch(seed, 1):
         for name, model in tqdm(models.items(), desc="timing surrogates", disable=not progress):
             hist = np.stack([poses[s - model.n_past + 1:s + 1].transpose(1, 0, 2) for s in starts])
             best = {}
             for scenes, key in ((hist[:1], "single"), (hist, "batched")):
                 for _ in range(repeats):
-                    with np.errstate(all="ignore"):
+                    with np.errstate(all="ignore"), torch.inference_mode():
                         _, t = time_closed_loop(model, scenes, int(n_steps))
                     if t["seconds"] < best.get(key, {"seconds": math.inf})["seconds"]:
                         best[key] = t
+            forward_s = min(_forward_seconds(model, hist[:1], int(n_steps)) for _ in range(repeats))
             rows.append({"model": MODEL_KEYS.get(name, name), "surrogate": name, "steps": int(n_steps),
                          "scenes": int(n_scenes), "single_s": best["single"]["seconds"],
                          "single_graph_s": best["single"]["graph_seconds"], "batched_s": best["batched"]["seconds"],
-                         "batched_graph_s": best["batched"]["graph_seconds"]})
+                         "batched_graph_s": best["batched"]["graph_seconds"], "single_forward_s": forward_s})
     df = pd.DataFrame(rows)
     df["batched_per_scene_s"] = df["batched_s"] / df["scenes"]
     df["speedup_single"] = sim_s / df["single_s"]
@@ -530,7 +534,22 @@ def timing(models: Mapping[str, Surrogate], n_steps: int, n_scenes: int, seed: i
     df["graph_share_single"] = df["single_graph_s"] / df["single_s"]
     df["graph_share_batched"] = df["batched_graph_s"] / df["batched_s"]
     df["ms_per_step_single"] = 1e3 * df["single_s"] / df["steps"]
+    df["forward_share_single"] = df["single_forward_s"] / df["single_s"]
     return df
+
+
+def _forward_seconds(model: Surrogate, history: np.ndarray, n_steps: int) -> float:
+    """Seconds of ``n_steps`` bare forward passes (GNN graph building included) on one fixed scaled history: the
+    network's share of a closed loop, without the feature, scaling and feedback steps around it."""
+    from ..lane.windows import pose_features
+
+    x = torch.as_tensor(model.scaler.transform_history(pose_features(history)), dtype=model.dtype)
+    model.eval()
+    with torch.inference_mode():
+        t0 = time.perf_counter()
+        for _ in range(n_steps):
+            model(x)
+        return time.perf_counter() - t0
 
 
 #: the benchmark's goals (issue): speed-up >= goal, or for ``gnn_over_mlp`` a time ratio <= goal

@@ -336,7 +336,8 @@ def path_of(spec: RunSpec):
 
 
 def training_row(spec: RunSpec, records: pd.DataFrame, target: float | None = None) -> dict:
-    """Summary of one run's curve: plateau, episodes and elapsed seconds to converge, per-step times."""
+    """Summary of one run's curve: plateau, episodes and elapsed seconds to converge, per-step times
+    (``cpu_share``: worker CPU time over wall time per step; below 1 the machine was shared)."""
     scaled = records.scaled_reward.to_numpy()
     own = plateau(scaled)
     episodes = convergence_episode(scaled, own if target is None else target)
@@ -347,7 +348,8 @@ def training_row(spec: RunSpec, records: pd.DataFrame, target: float | None = No
             "episodes": len(records), "first_50": float(scaled[:WINDOW].mean()), "plateau": own,
             "target": own if target is None else target, "episodes_to_converge": episodes,
             "elapsed_to_converge_s": wall, "elapsed_s": float(records.elapsed_s.iloc[-1]),
-            "step_s": float(records.step_s.mean()), "n_workers": int(records.worker.nunique())}
+            "step_s": float(records.step_s.mean()), "cpu_share": float((records.cpu_s / records.step_s).mean()),
+            "n_workers": int(records.worker.nunique())}
 
 
 # ------------------------------------------------------------------------------------------ timing
@@ -379,15 +381,17 @@ def paper_table(name: str) -> pd.DataFrame:
     return pd.read_csv(PROJECT_ROOT / "data/paper_values" / f"{name}.csv")
 
 
-def transfer_timing(car: pd.DataFrame, ship: pd.DataFrame, finetune: pd.DataFrame,
+def transfer_timing(car: pd.DataFrame, ship: pd.DataFrame, finetune: pd.DataFrame, step_cost: dict,
                     paper: pd.DataFrame) -> pd.DataFrame:
     """Section 5.5's computation from our runs. ``car``/``ship``/``finetune``: rows of
-    :func:`training_row` (one per seed); ``paper``: ``r3_transfer_learning_timing`` as published.
+    :func:`training_row` (one per seed); ``step_cost``: seconds per worker step of each vehicle with the
+    runs' worker count (Table 2, measured side by side); ``paper``: ``r3_transfer_learning_timing``.
 
     Per scenario: episodes to converge (mean over seeds), steps per worker (episodes x 300 / workers),
-    our mean seconds per worker step, their product ``total_time_s`` (the report's formula), the measured
-    elapsed seconds until convergence (mean over seeds), and ``paper_priced_total_s``: our episode counts
-    priced at the report's per-step cost and thread count for that vehicle."""
+    times ``step_cost`` = ``total_time_s`` (the report's formula, with its Table 2 per-step cost); the
+    measured elapsed seconds of our runs until convergence (``measured_s``, mean over seeds; on a shared
+    machine it includes the contention, see ``cpu_share`` of the training table); and
+    ``paper_priced_total_s``: our episode counts priced at the report's per-step cost and thread count."""
     price = {"car": paper.iloc[0], "ship": paper.iloc[1]}   # rows: Manta from scratch, Mariner from scratch
     ship_s_per_step = price["ship"].total_time_s / (price["ship"].episodes * STEPS_PER_EPISODE / 8)
     paper_cost = {"car": (price["car"].threads, price["car"].seconds_per_step), "ship": (8, ship_s_per_step)}
@@ -397,20 +401,19 @@ def transfer_timing(car: pd.DataFrame, ship: pd.DataFrame, finetune: pd.DataFram
         episodes = float(df.episodes_to_converge.mean())
         workers = int(df.n_workers.iloc[0])
         threads, cost = paper_cost[vehicle]
+        steps_per_thread = episodes * STEPS_PER_EPISODE / workers
         rows.append({"scenario": scenario, "vehicle": VEHICLE_NAMES[vehicle], "episodes": episodes,
                      "episodes_sd": float(df.episodes_to_converge.std(ddof=1)) if len(df) > 1 else float("nan"),
                      "n_seeds": len(df), "steps_per_episode": STEPS_PER_EPISODE, "threads": workers,
-                     "steps_per_thread": episodes * STEPS_PER_EPISODE / workers,
-                     "seconds_per_step": float(df.step_s.mean()),
+                     "steps_per_thread": steps_per_thread, "seconds_per_step": float(step_cost[vehicle]),
+                     "total_time_s": steps_per_thread * float(step_cost[vehicle]),
                      "measured_s": float(df.elapsed_to_converge_s.mean()),
                      "paper_priced_total_s": episodes * STEPS_PER_EPISODE / threads * cost})
-        rows[-1]["total_time_s"] = rows[-1]["steps_per_thread"] * rows[-1]["seconds_per_step"]
     total = {k: rows[1][k] + rows[2][k] for k in ("total_time_s", "measured_s", "paper_priced_total_s")}
     rows.append({"scenario": paper.scenario[3], "vehicle": "Mariner then Manta", **total})
-    table = pd.DataFrame(rows)
     cols = ["scenario", "vehicle", "episodes", "episodes_sd", "n_seeds", "steps_per_episode", "threads",
             "steps_per_thread", "seconds_per_step", "total_time_s", "measured_s", "paper_priced_total_s"]
-    return table[cols]
+    return pd.DataFrame(rows)[cols]
 
 
 def speedups(timing: pd.DataFrame) -> dict:

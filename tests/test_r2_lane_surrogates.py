@@ -1,0 +1,192 @@
+"""R2 lane-surrogate stage: parameters, dataset errors, verdict rule, Table 6.1 layout, timing, determinism."""
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+from reprolib.experiments import r2_lane_dataset as dataset_stage
+from reprolib.experiments import r2_lane_surrogates as experiment
+from reprolib.lane.surrogates import SURROGATES, make_surrogate
+from reprolib.lane.windows import Scaler, make_windows
+from reprolib.pipeline import ParameterError, validate_params
+from reprolib.pipeline.report import paper_beside_ours
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = dict(seed=3, n_seeds=1, epochs=1, batch_size=8, cv_n_past=[1, 2], cv_n_future=[1], cv_folds=2, cv_epochs=1,
+            cv_steps=8, closed_loop_steps=10, closed_loop_starts=2, fix_noise_std=0.005, fix_rollout_steps=2,
+            fix_n_seeds=1, timing_steps=4, timing_scenes=3)
+TIME_COLUMNS = ("train_s", "train_s_std")
+
+
+def ns(**overrides):
+    return {**TINY, "output_root": "x", **overrides}
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (dict(n_seeds=0), "parameter 'n_seeds' = 0: Input should be greater than 0"),
+    (dict(cv_n_past=[1, 1]), "grid values must be unique"),
+    (dict(cv_n_future=[]), "parameter 'cv_n_future' = []: List should have at least 1 item"),
+    (dict(cv_n_past=[0, 2]), "parameter 'cv_n_past.0' = 0: Input should be greater than 0"),
+    (dict(cv_model="rnn"), "Input should be 'mlp', 'cnn', 'lstm', 'gcn' or 'gat'"),
+    (dict(cv_folds=1), "parameter 'cv_folds' = 1: Input should be greater than or equal to 2"),
+    (dict(fix_noise_std=0.0, fix_rollout_steps=1), "the fix needs fix_noise_std > 0 or fix_rollout_steps > 1"),
+    (dict(n_seeds=2, fix_n_seeds=3), "fix_n_seeds must be <= n_seeds = 2"),
+    (dict(lr=-1.0), "parameter 'lr' = -1.0: Input should be greater than 0"),
+    (dict(n_epochs=3), "unknown parameter 'n_epochs'; allowed parameters: seed, n_seeds, epochs"),
+])
+def test_bad_parameters_name_the_problem(overrides, message):
+    with pytest.raises(ParameterError) as err:
+        validate_params(experiment.LaneSurrogatesParams, ns(**overrides))
+    assert message in str(err.value)
+
+
+def test_defaults_and_the_profiles_are_valid():
+    params = validate_params(experiment.LaneSurrogatesParams, {})
+    assert params.output_root == "scratch" and params.cv_n_past == [1, 4]
+    for name in ("params.yaml", "params-quick.yaml"):
+        section = (yaml.safe_load((ROOT / name).read_text()) or {}).get("r2_20_lane_surrogates")
+        if section is not None:                     # wired into the pipeline
+            full = {**yaml.safe_load((ROOT / "params.yaml").read_text())["r2_20_lane_surrogates"], **section}
+            validate_params(experiment.LaneSurrogatesParams, full)
+
+
+def test_missing_dataset_names_the_stage(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"r2_10_lane_dataset \(notebooks/r2/10_lane_dataset.ipynb\)"):
+        experiment.load_dataset(tmp_path)
+    prep = tmp_path / "data" / f"{dataset_stage.PREPROCESSING}.npz"
+    prep.parent.mkdir(parents=True)
+    np.savez(prep, train_scenarios=[0], val_scenarios=[1], test_scenarios=[2])
+    with pytest.raises(FileNotFoundError, match="scenario_000.npz.*r2_10_lane_dataset"):
+        experiment.load_dataset(tmp_path)
+    with pytest.raises(FileNotFoundError, match="r2_20_lane_surrogates"):
+        experiment.load_models(tmp_path)
+
+
+@pytest.mark.parametrize("lane_acc, ade_m, verdict", [
+    (0.95, 0.05, "yes"), (0.9, experiment.CLOSED_LOOP_MAX_ADE_M, "yes"), (0.95, 0.5, "~"), (0.5, 0.05, "~"),
+    (0.5, 0.5, "no"), (math.nan, math.nan, "no"), (0.99, math.inf, "~"),
+])
+def test_closed_loop_verdict_rule(lane_acc, ade_m, verdict):
+    assert experiment.closed_loop_verdict(lane_acc, ade_m) == verdict
+
+
+def test_open_loop_verdict_rule():
+    still = 0.01
+    assert experiment.open_loop_verdict(0.25 * still, still) == "~"
+    assert experiment.open_loop_verdict(0.3 * still, still) == "no"
+    assert experiment.open_loop_verdict(math.nan, still) == "no"
+
+
+def test_cv_choice_rule_prefers_finite_closed_loop_then_open_loop():
+    cv = pd.DataFrame({"n_past": [1, 1, 2, 2, 4, 4], "n_future": [1, 1, 1, 1, 1, 1], "fold": [0, 1] * 3,
+                       "open_ade_m": [0.001, 0.001, 0.002, 0.002, 0.003, 0.003],
+                       "closed_ade_m": [math.inf, 0.1, 0.2, 0.2, 0.2, 0.2], "closed_lane_acc": [0.5] * 6})
+    s = experiment.cv_summary(cv)
+    assert experiment.chosen_nm(s) == (2, 1)          # n=1 diverged in one fold; n=2 ties n=4 but has the lower open ADE
+    assert list(s.sort_values("rank")["n_past"]) == [2, 4, 1]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A tiny r2/10 dataset (3 scenarios x 40 steps x 6 robots) and the whole study on it, twice with one seed."""
+    root = tmp_path_factory.mktemp("r2s")
+    dparams = dataset_stage.LaneDatasetParams(seed=1, n_scenarios=3, n_steps=40, n_robots=6, output_root=str(root))
+    scenarios = dataset_stage.generate(dparams)
+    prep = dataset_stage.analyse(dparams, scenarios)["preprocessing"]
+    np.savez(root / "data" / f"{dataset_stage.PREPROCESSING}.npz", **prep)
+    params = experiment.LaneSurrogatesParams(**TINY, output_root=str(root))
+    data = experiment.load_dataset(root)
+    out = {"root": root, "params": params, "data": data}
+    for key in ("a", "b"):
+        cv = experiment.cross_validate(params, data, progress=False)
+        cv_sum = experiment.cv_summary(cv)
+        study = experiment.train_and_evaluate(params, data, *experiment.chosen_nm(cv_sum), progress=False)
+        summary = experiment.summarise(experiment.per_seed_table(study))
+        out[key] = {"cv": cv, "cv_sum": cv_sum, "study": study, "summary": summary}
+    a = out["a"]
+    sim_ref = experiment.simulator_reference(data, params)
+    baselines, _ = experiment.baselines_table(data, a["study"], params, sim_ref)
+    fix = experiment.fix_study(params, data, a["study"], a["summary"], progress=False)
+    fix_summary = experiment.summarise(experiment.per_seed_table(fix, "fix"))
+    models = {n: a["study"]["models"][(n, params.seed)] for n in SURROGATES}
+    times = experiment.timing(models, params.timing_steps, params.timing_scenes, params.seed)
+    a.update(sim_ref=sim_ref, baselines=baselines, fix=fix, fix_summary=fix_summary, models=models, times=times,
+             table=experiment.table_6_1(a["summary"], times, sim_ref),
+             metrics=experiment.metrics(a["summary"], fix_summary, times, a["cv_sum"], baselines, fix["names"], sim_ref))
+    return out
+
+
+def test_same_seed_same_cv_and_metrics_tables(tiny):
+    a, b = tiny["a"], tiny["b"]
+    pd.testing.assert_frame_equal(a["cv"].drop(columns="train_s"), b["cv"].drop(columns="train_s"))
+    pd.testing.assert_frame_equal(a["summary"].drop(columns=list(TIME_COLUMNS)), b["summary"].drop(columns=list(TIME_COLUMNS)))
+    assert set(a["summary"]["surrogate"]) == set(SURROGATES)
+    assert len(a["cv"]) == 2 * 1 * 2 and a["cv_sum"]["chosen"].sum() == 1
+
+
+def test_table_6_1_has_the_paper_keys_and_columns(tiny):
+    t = tiny["a"]["table"]
+    paper = pd.read_csv(ROOT / "data/paper_values" / f"{experiment.TABLE_6_1}.csv", dtype=str, keep_default_na=False)
+    spec = yaml.safe_load((ROOT / "data/paper_values/tables.yaml").read_text())[experiment.TABLE_6_1]
+    assert list(t["model"]) == list(paper["model"][:6]) == ["WeBots", "MLP", "CNN", "LSTM", "GNN: GCN", "GNN: GAT"]
+    assert list(t.columns[:5]) == spec["keys"] + spec["metrics"]
+    assert set(t["closed_loop"][1:]) <= {"yes", "~", "no"} and set(t["open_loop"][1:]) <= {"~", "no"}
+    assert t.loc[0, "closed_loop"] == experiment.closed_loop_verdict(tiny["a"]["sim_ref"]["closed_lane_acc"],
+                                                                     tiny["a"]["sim_ref"]["closed_ade_m"])
+    merged = paper_beside_ours(paper, t.astype(str), spec["keys"], spec["metrics"])
+    assert list(merged["model"][:6]) == list(t["model"])
+    assert (t["simulation_time_s"] > 0).all() and (t["training_time_min"][1:] > 0).all()
+
+
+def test_timing_positive_and_graph_time_only_for_gnns(tiny):
+    t = tiny["a"]["times"].set_index("surrogate")
+    assert list(t["model"]) == ["WeBots", "MLP", "CNN", "LSTM", "GNN: GCN", "GNN: GAT"]
+    assert (t[["single_s", "batched_s", "batched_per_scene_s", "speedup_single", "speedup_batched"]] > 0).all().all()
+    for name in SURROGATES:
+        graph = t.loc[name, ["single_graph_s", "batched_graph_s"]]
+        assert (graph > 0).all() if name in experiment.GRAPH else (graph == 0).all(), name
+        assert 0 < t.loc[name, "single_forward_s"]
+    goals = experiment.speed_goals(tiny["a"]["times"])
+    assert set(goals) == set(experiment.SPEED_GOALS) and all(g["fraction"] > 0 for g in goals.values())
+    with pytest.raises(ValueError, match="n_steps must be an integer >= 1"):
+        experiment.timing(tiny["a"]["models"], 0, 3)
+
+
+def test_metrics_cover_the_claim_names(tiny):
+    m = tiny["a"]["metrics"]
+    for name in SURROGATES:
+        for key in ("open_ade_m", "closed_ade_m", "closed_lane_acc", "speedup_single", "speedup_batched", "faithful"):
+            assert f"{name}_{key}" in m
+    for key in ("gat_minus_gcn_closed_ade_m", "gnn_graph_share", "fix_closed_lane_acc", "n_closed_faithful",
+                "train_time_s_mlp", "sim_time_s_gnn_with_graph_updates", "closed_loop_error_growth_mlp_cnn_lstm"):
+        assert key in m
+    assert all(isinstance(v, (int, float, str)) for v in m.values())
+    assert m["fix_non_graph_model"] in experiment.NON_GRAPH
+
+
+def test_saved_models_reload_to_the_same_predictions(tiny, tmp_path):
+    models = tiny["a"]["models"]
+    experiment.save_models(models, tmp_path)
+    loaded = experiment.load_models(tmp_path)
+    w = make_windows(tiny["data"]["test"], models["gat"].n_past, models["gat"].n_future).subset(slice(0, 5))
+    past = torch.as_tensor(w.past)
+    for name in SURROGATES:
+        with torch.no_grad():
+            assert torch.equal(models[name].predict_deltas(past), loaded[name].predict_deltas(past)), name
+
+
+def test_start_steps_and_horizon_errors():
+    np.testing.assert_array_equal(experiment.start_steps(100, 4, 50, 3), [3, 26, 49])
+    with pytest.raises(ValueError, match=r"closed_loop_steps=97 does not fit runs of 100 steps with n_past=4: "
+                                         r"allowed closed_loop_steps <= 96"):
+        experiment.start_steps(100, 4, 97, 2)
+    scaler = Scaler.identity()
+    model = make_surrogate("mlp", 2, 1, 3, scaler=scaler)
+    with pytest.raises(ValueError, match="no models to time"):
+        experiment.timing({}, 5, 2)
+    with pytest.raises(ValueError, match="n_steps must be >= the largest n_past 2"):
+        experiment.timing({"mlp": model}, 1, 2)
