@@ -210,6 +210,8 @@ stages:
       - reports/tables/r3_sec4_10_start_draws.md: {cache: false}
       - reports/tables/r3_env_step_cost.csv: {cache: false}
       - reports/tables/r3_env_step_cost.md: {cache: false}
+      - reports/tables/r3_table1_a3c_hyperparameters.csv: {cache: false}
+      - reports/tables/r3_table1_a3c_hyperparameters.md: {cache: false}
       - reports/figures/r3_sec4_1_car.png: {cache: false}
       - reports/figures/r3_sec4_2_mariner_turn.png: {cache: false}
       - reports/figures/r3_sec4_10_start_draws.png: {cache: false}
@@ -314,7 +316,10 @@ stages:
       - notebooks/r3/40_transfer_and_timing.ipynb
       - data/r3/ship_straight
       - data/r3/car_straight
+      - data/r3/car_curved
       - data/paper_values/r3_transfer_learning_timing.csv
+      - data/paper_values/r3_results_facts.csv
+      - src/reprolib/experiments/r3_results.py
       - src/reprolib/experiments/r3_path_following.py
       - src/reprolib/rl/a3c.py
       - src/reprolib/envs/path_following.py
@@ -336,6 +341,8 @@ stages:
       - reports/tables/r3_table2_timing_per_step.md: {cache: false}
       - reports/tables/r3_transfer_learning_timing.csv: {cache: false}
       - reports/tables/r3_transfer_learning_timing.md: {cache: false}
+      - reports/tables/r3_results_facts.csv: {cache: false}
+      - reports/tables/r3_results_facts.md: {cache: false}
       - reports/figures/r3_fig31_finetune_training.png: {cache: false}
       - reports/figures/r3_fig32_zero_shot_transfer.png: {cache: false}
       - reports/figures/r3_fig33_finetuned_performance.png: {cache: false}
@@ -454,6 +461,8 @@ stages:
       - reports/tables/r3_sec4_2_mariner_turn.csv
       - reports/tables/r3_sec4_10_start_draws.csv
       - reports/tables/r3_env_step_cost.csv
+      - reports/tables/r3_table1_a3c_hyperparameters.csv
+      - reports/tables/r3_results_facts.csv
       - reports/figures/r3_sec4_1_car.png
       - reports/figures/r3_sec4_2_mariner_turn.png
       - reports/figures/r3_sec4_10_start_draws.png

@@ -44,6 +44,13 @@ def test_bad_parameters_name_the_problem(overrides, message):
     assert message in str(err.value)
 
 
+def test_grids_also_come_as_comma_separated_strings():
+    params = validate_params(experiment.LaneSurrogatesParams, ns(cv_n_past="1,2,4,8", cv_n_future=3))
+    assert params.cv_n_past == [1, 2, 4, 8] and params.cv_n_future == [3]
+    with pytest.raises(ParameterError, match="comma-separated string like '1,2,4', got '1;2'"):
+        validate_params(experiment.LaneSurrogatesParams, ns(cv_n_past="1;2"))
+
+
 def test_defaults_and_the_profiles_are_valid():
     params = validate_params(experiment.LaneSurrogatesParams, {})
     assert params.output_root == "scratch" and params.cv_n_past == [1, 4]

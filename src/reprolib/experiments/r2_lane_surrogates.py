@@ -26,11 +26,14 @@ Steps
    prediction from the true history, ``open_fde`` = displacement error (m) at the m-th predicted
    step (equal to ``open_ade`` when m = 1). Reference: the stand-still predictor (zero delta).
 4. **Closed loop** (Figure 3.2): from true histories at ``closed_loop_starts`` start steps of every
-   test (and validation) scenario, all robots of all scenes at once, the model's first predicted
-   delta is fed back for ``closed_loop_steps`` steps (R2 runs the whole scenario; the paper profile
-   runs 80 s of the 119 s runs). Metrics over steps 1..H: ADE, FDE (m), lane accuracy (share of
-   robot-steps in the true lane), heading error (rad), the share of finite poses. References: the
-   stand-still and constant-velocity (last delta repeated) extrapolations.
+   test scenario (and of the validation scenarios for the non-graph models: they pick the fix's
+   model), all robots of all scenes at once, the model's first predicted delta is fed back for
+   ``closed_loop_steps`` steps (R2 runs the whole scenario; the paper profile runs 80 s of the
+   119 s runs). Metrics over steps 1..H: ADE, FDE (m), lane accuracy (share of robot-steps in the
+   true lane), heading error (rad), the share of finite poses. References: the stand-still and
+   constant-velocity (last delta repeated) extrapolations from the same starts, and the simulator
+   itself re-run from every test scenario's start with all robots moved 1 mm along the track
+   (:func:`simulator_reference`: how well the ground truth tracks its own recording).
 5. **Verdicts** (Table 6.1's columns, computed, not typed): open loop ``"~"`` (R2's mark) when the
    one-step ADE is at most :data:`OPEN_LOOP_MAX_SKILL` times the stand-still predictor's, else
    ``"no"``; closed loop ``"yes"`` when lane accuracy >= :data:`CLOSED_LOOP_MIN_LANE_ACC` **and**
@@ -100,8 +103,8 @@ class LaneSurrogatesParams:
     batch_size: PositiveInt = 64             # scenes (of all robots) per Adam step
     lr: PositiveFloat = 1e-3                 # Adam learning rate
     train_stride: PositiveInt = 1            # training windows every k-th step (consecutive 32 ms steps are near copies)
-    cv_n_past: Grid = Field(default_factory=lambda: [1, 4])     # CV grid of n (past poses in)
-    cv_n_future: Grid = Field(default_factory=lambda: [1, 3])   # CV grid of m (future deltas out)
+    cv_n_past: Grid = Field(default_factory=lambda: [1, 4])     # CV grid of n (past poses in); or "1,2,4,8"
+    cv_n_future: Grid = Field(default_factory=lambda: [1, 3])   # CV grid of m (future deltas out); or "1,3,5"
     cv_folds: Annotated[int, Field(ge=2)] = 2    # scenario-level folds over the train + val scenarios
     cv_epochs: PositiveInt = 2               # epochs of each CV fit
     cv_model: Literal["mlp", "cnn", "lstm", "gcn", "gat"] = "mlp"
@@ -115,6 +118,19 @@ class LaneSurrogatesParams:
     timing_scenes: PositiveInt = 100         # scenes of the batched timing
     timing_repeats: PositiveInt = 1          # best of this many timings, simulator and surrogates alike
     output_root: str = "scratch"             # where r2/10 wrote its data; "." in the DVC stage
+
+    @field_validator("cv_n_past", "cv_n_future", mode="before")
+    @classmethod
+    def _parse_grid(cls, v):
+        """Also accept ``"1,2,4,8"`` (params.yaml: DVC cannot interpolate a list into a command) or one int."""
+        if isinstance(v, str):
+            try:
+                return [int(x) for x in v.replace(" ", "").split(",") if x]
+            except ValueError:
+                raise ValueError(f"grid must be a list of integers or a comma-separated string like '1,2,4', got {v!r}") from None
+        if isinstance(v, int) and not isinstance(v, bool):
+            return [v]
+        return v
 
     @field_validator("cv_n_past", "cv_n_future")
     @classmethod
@@ -219,16 +235,17 @@ def model_closed_loop(model: Surrogate, ref: dict, horizon: int) -> np.ndarray:
         return closed_loop(model, ref["history"], horizon)
 
 
-def baseline_closed_loop(kind: str, ref: dict, horizon: int) -> np.ndarray:
-    """``"stand still"`` (last pose kept) or ``"constant velocity"`` (last world-frame delta repeated)."""
-    last = ref["history"][:, :, -1]                                   # (B, N, 3)
-    if kind == "stand still":
-        delta = np.zeros_like(last)
-    elif kind == "constant velocity":
-        delta = ref["history"][:, :, -1] - ref["history"][:, :, -2]
-        delta[..., 2] = (delta[..., 2] + np.pi) % (2 * np.pi) - np.pi
-    else:
+def baseline_closed_loop(kind: str, runs: list, starts, horizon: int) -> np.ndarray:
+    """Poses ``(B, H+1, N, 3)`` of an extrapolation from step ``starts[b]`` of ``runs[b]``: ``"stand still"`` (the
+    pose at the start kept) or ``"constant velocity"`` (the last world-frame delta, start - 1 -> start, repeated;
+    zero at step 0)."""
+    if kind not in ("stand still", "constant velocity"):
         raise ValueError(f"unknown baseline {kind!r}; allowed: 'stand still', 'constant velocity'")
+    last = np.stack([run_poses(r)[s] for r, s in zip(runs, starts)])                  # (B, N, 3)
+    delta = np.zeros_like(last)
+    if kind == "constant velocity":
+        delta = last - np.stack([run_poses(r)[max(s - 1, 0)] for r, s in zip(runs, starts)])
+        delta[..., 2] = (delta[..., 2] + np.pi) % (2 * np.pi) - np.pi
     k = np.arange(horizon + 1)[None, :, None, None]
     poses = last[:, None] + k * delta[:, None]
     poses[..., 2] = (poses[..., 2] + np.pi) % (2 * np.pi) - np.pi
@@ -339,10 +356,11 @@ def seeds_of(params: LaneSurrogatesParams, n: int | None = None) -> list[int]:
 
 
 def evaluate(model: Surrogate, data: dict, params: LaneSurrogatesParams, test_windows: Windows,
-             refs: dict) -> dict:
-    """Open loop on the test windows, closed loop on the test and val scenes; ``curve``/``poses`` of the test."""
+             refs: dict, with_val: bool = True) -> dict:
+    """Open loop on the test windows, closed loop on the test (and, ``with_val``, the val) scenes; ``curve`` and the
+    first scene's ``poses`` of the test closed loop."""
     out = dict(open_metrics(model, test_windows))
-    for split in ("test", "val"):
+    for split in ("test", "val") if with_val else ("test",):
         poses = model_closed_loop(model, refs[split], params.closed_loop_steps)
         c = closed_metrics(poses, refs[split], data["track"])
         if split == "test":
@@ -369,7 +387,8 @@ def train_and_evaluate(params: LaneSurrogatesParams, data: dict, n_past: int, n_
         model = make_surrogate(name, n_past, n_future, data["n_robots"], scaler=scaler, seed=seed)
         records[(name, seed)] = train_surrogate(model, train_w, val_w, params.epochs, params.lr, params.batch_size, seed)
         models[(name, seed)] = model
-        results[(name, seed)] = evaluate(model, data, params, test_w, refs)
+        # the validation closed loop only serves to pick the fix's non-graph model
+        results[(name, seed)] = evaluate(model, data, params, test_w, refs, with_val=name in NON_GRAPH)
     return {"models": models, "records": records, "results": results, "scaler": scaler, "refs": refs,
             "test_windows": test_w, "train_windows": train_w, "val_windows": val_w,
             "n_past": n_past, "n_future": n_future}
@@ -413,8 +432,10 @@ def baselines_table(data: dict, study: dict, params: LaneSurrogatesParams, sim_r
     the perturbed simulator (:func:`simulator_reference`, from step 0 of the test scenarios) when given."""
     rows, curves = [], {}
     ref = study["refs"]["test"]
+    runs = [r for r in data["test"] for _ in ref["starts"]]
+    starts = np.tile(ref["starts"], len(data["test"]))
     for kind in ("stand still", "constant velocity"):
-        c = closed_metrics(baseline_closed_loop(kind, ref, params.closed_loop_steps), ref, data["track"])
+        c = closed_metrics(baseline_closed_loop(kind, runs, starts, params.closed_loop_steps), ref, data["track"])
         curves[kind] = c.pop("curve")
         rows.append({"model": f"baseline: {kind}", "variant": "extrapolation", **c})
     if sim_ref is not None:
@@ -461,7 +482,7 @@ def fix_study(params: LaneSurrogatesParams, data: dict, study: dict, summary: pd
                                                 params.batch_size, seed, noise_std=params.fix_noise_std,
                                                 rollout_steps=k)
         models[(name, seed)] = model
-        results[(name, seed)] = evaluate(model, data, params, study["test_windows"], study["refs"])
+        results[(name, seed)] = evaluate(model, data, params, study["test_windows"], study["refs"], with_val=False)
     return {"names": names, "models": models, "records": records, "results": results, "n_past": n, "n_future": m}
 
 

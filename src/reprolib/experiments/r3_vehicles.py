@@ -113,3 +113,13 @@ def a3c_facts() -> dict:
             "a3c_actor_relu": int(all(isinstance(m, torch.nn.ReLU) for m in actor.trunk[1::2])),
             "a3c_mu_in_unit_interval": int(bool(abs(float(mu)) <= 1.0)), "a3c_sigma_positive": int(bool(float(sigma) > 0)),
             "a3c_critic_outputs": critic.value.out_features}
+
+
+def a3c_table1() -> "pd.DataFrame":
+    """Table 1 as our A3C's defaults (``reprolib.rl.a3c.A3CConfig``), in the paper table's layout."""
+    c = a3c.A3CConfig()
+    rows = {"learning_rate_actor": c.actor_lr, "learning_rate_critic": c.critic_lr,
+            "hidden_layers": len(c.actor_hidden), "neurons_per_layer_actor": c.actor_hidden[0],
+            "neurons_per_layer_critic": c.critic_hidden[0], "discount_gamma": c.gamma, "entropy_beta": c.entropy_beta,
+            "t_max_steps (not in Table 1)": c.t_max, "optimiser (not in Table 1)": "Adam, shared, fused"}
+    return pd.DataFrame({"parameter": list(rows), "value": list(rows.values())})
