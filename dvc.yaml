@@ -177,6 +177,71 @@ stages:
     metrics:
       - reports/metrics/r2_10_lane_dataset.json: {cache: false}
 
+  r2_20_lane_surrogates:
+    cmd: >-
+      mkdir -p reports/executed/r2 && papermill notebooks/r2/20_lane_surrogates.ipynb reports/executed/r2/20_lane_surrogates.ipynb
+      -k python3 --log-level WARNING --no-progress-bar
+      -p output_root .
+      -p seed ${r2_20_lane_surrogates.seed}
+      -p n_seeds ${r2_20_lane_surrogates.n_seeds}
+      -p epochs ${r2_20_lane_surrogates.epochs}
+      -p batch_size ${r2_20_lane_surrogates.batch_size}
+      -p lr ${r2_20_lane_surrogates.lr}
+      -p train_stride ${r2_20_lane_surrogates.train_stride}
+      -p cv_n_past ${r2_20_lane_surrogates.cv_n_past}
+      -p cv_n_future ${r2_20_lane_surrogates.cv_n_future}
+      -p cv_folds ${r2_20_lane_surrogates.cv_folds}
+      -p cv_epochs ${r2_20_lane_surrogates.cv_epochs}
+      -p cv_model ${r2_20_lane_surrogates.cv_model}
+      -p cv_steps ${r2_20_lane_surrogates.cv_steps}
+      -p closed_loop_steps ${r2_20_lane_surrogates.closed_loop_steps}
+      -p closed_loop_starts ${r2_20_lane_surrogates.closed_loop_starts}
+      -p fix_noise_std ${r2_20_lane_surrogates.fix_noise_std}
+      -p fix_rollout_steps ${r2_20_lane_surrogates.fix_rollout_steps}
+      -p fix_n_seeds ${r2_20_lane_surrogates.fix_n_seeds}
+      -p timing_steps ${r2_20_lane_surrogates.timing_steps}
+      -p timing_scenes ${r2_20_lane_surrogates.timing_scenes}
+      -p timing_repeats ${r2_20_lane_surrogates.timing_repeats}
+    deps:
+      - notebooks/r2/20_lane_surrogates.ipynb
+      - data/r2/lane_runs
+      - data/r2/lane_preprocessing.npz
+      - src/reprolib/experiments/r2_lane_surrogates.py
+      - src/reprolib/experiments/r2_lane_dataset.py
+      - src/reprolib/lane
+      - src/reprolib/envs/bullet.py
+      - src/reprolib/models/one_step.py
+      - src/reprolib/pipeline/artifacts.py
+    params:
+      - r2_20_lane_surrogates
+    outs:
+      - data/r2/surrogates
+      - reports/tables/r2_surrogate_cv.csv: {cache: false}
+      - reports/tables/r2_surrogate_cv.md: {cache: false}
+      - reports/tables/r2_surrogate_cv_summary.csv: {cache: false}
+      - reports/tables/r2_surrogate_cv_summary.md: {cache: false}
+      - reports/tables/r2_surrogate_metrics_per_seed.csv: {cache: false}
+      - reports/tables/r2_surrogate_metrics_per_seed.md: {cache: false}
+      - reports/tables/r2_surrogate_closed_loop.csv: {cache: false}
+      - reports/tables/r2_surrogate_closed_loop.md: {cache: false}
+      - reports/tables/r2_surrogate_fix.csv: {cache: false}
+      - reports/tables/r2_surrogate_fix.md: {cache: false}
+      - reports/tables/r2_surrogate_timing.csv: {cache: false}
+      - reports/tables/r2_surrogate_timing.md: {cache: false}
+      - reports/tables/r2_table6_1_model_comparison.csv: {cache: false}
+      - reports/tables/r2_table6_1_model_comparison.md: {cache: false}
+      - reports/figures/r2_surrogate_cv_heatmap.png: {cache: false}
+      - reports/figures/r2_surrogate_training_curves.png: {cache: false}
+      - reports/figures/r2_surrogate_error_growth.png: {cache: false}
+      - reports/figures/r2_fig3_3_open_loop_mlp_cnn_lstm.png: {cache: false}
+      - reports/figures/r2_fig3_4_closed_loop_mlp_cnn_lstm.png: {cache: false}
+      - reports/figures/r2_fig3_6_open_loop_gat.png: {cache: false}
+      - reports/figures/r2_fig3_7_closed_loop_gat.png: {cache: false}
+      - reports/figures/r2_surrogate_fix.png: {cache: false}
+      - reports/figures/r2_surrogate_timing.png: {cache: false}
+    metrics:
+      - reports/metrics/r2_20_lane_surrogates.json: {cache: false}
+
   r3_10_vehicles:
     cmd: >-
       mkdir -p reports/executed/r3 && papermill notebooks/r3/10_vehicles.ipynb reports/executed/r3/10_vehicles.ipynb
@@ -391,10 +456,15 @@ stages:
       - python benchmarks/cartpole_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}
       - python benchmarks/cmaes_population_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed} --depths 1
       - python benchmarks/a3c_workers.py --episodes-per-worker ${benchmarks.a3c_episodes_per_worker} --seed ${benchmarks.seed}
+      - python benchmarks/lane_surrogate_speed.py --steps ${benchmarks.lane_steps} --seed ${benchmarks.seed}
     deps:
       - benchmarks/cartpole_rollout.py
       - benchmarks/cmaes_population_rollout.py
       - benchmarks/a3c_workers.py
+      - benchmarks/lane_surrogate_speed.py
+      - data/r2/surrogates
+      - src/reprolib/experiments/r2_lane_surrogates.py
+      - src/reprolib/lane
       - src/reprolib/rl/a3c.py
       - src/reprolib/envs/path_following.py
       - src/reprolib/envs/car.py
@@ -414,6 +484,7 @@ stages:
       - reports/benchmarks/a3c_workers_car.json: {cache: false}
       - reports/benchmarks/a3c_workers_ship.json: {cache: false}
       - reports/benchmarks/r3_env_step_cost.json: {cache: false}
+      - reports/benchmarks/lane_surrogate_speed.json: {cache: false}
 
   report:
     cmd: python -m reprolib.pipeline.report
@@ -502,6 +573,24 @@ stages:
       - reports/benchmarks/a3c_workers_car.json
       - reports/benchmarks/a3c_workers_ship.json
       - reports/benchmarks/r3_env_step_cost.json
+      - reports/tables/r2_surrogate_cv.csv
+      - reports/tables/r2_surrogate_cv_summary.csv
+      - reports/tables/r2_surrogate_metrics_per_seed.csv
+      - reports/tables/r2_surrogate_closed_loop.csv
+      - reports/tables/r2_surrogate_fix.csv
+      - reports/tables/r2_surrogate_timing.csv
+      - reports/tables/r2_table6_1_model_comparison.csv
+      - reports/figures/r2_surrogate_cv_heatmap.png
+      - reports/figures/r2_surrogate_training_curves.png
+      - reports/figures/r2_surrogate_error_growth.png
+      - reports/figures/r2_fig3_3_open_loop_mlp_cnn_lstm.png
+      - reports/figures/r2_fig3_4_closed_loop_mlp_cnn_lstm.png
+      - reports/figures/r2_fig3_6_open_loop_gat.png
+      - reports/figures/r2_fig3_7_closed_loop_gat.png
+      - reports/figures/r2_surrogate_fix.png
+      - reports/figures/r2_surrogate_timing.png
+      - reports/metrics/r2_20_lane_surrogates.json
+      - reports/benchmarks/lane_surrogate_speed.json
     outs:
       - reports/README.md: {cache: false}
       - reports/claims.csv: {cache: false}

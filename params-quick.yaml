@@ -6,6 +6,7 @@ r1_10_cartpole_lqr:
 benchmarks:
   repeats: 1
   a3c_episodes_per_worker: 2
+  lane_steps: 200
 
 r1_20_cartpole_trajectories:
   n_train: 8
@@ -31,6 +32,19 @@ r1_40_cartpole_more_data:
 r2_10_lane_dataset:
   n_scenarios: 3
   n_steps: 200
+
+r2_20_lane_surrogates:
+  n_seeds: 1
+  epochs: 2
+  train_stride: 1
+  cv_n_past: "1,4"
+  cv_n_future: "1,3"
+  cv_epochs: 2
+  cv_steps: 30
+  closed_loop_steps: 60
+  closed_loop_starts: 2
+  fix_n_seeds: 1
+  timing_steps: 100
 
 r3_10_vehicles:
   drive_seconds: 6.0

@@ -11,6 +11,7 @@ benchmarks:
   seed: 0
   repeats: 5
   a3c_episodes_per_worker: 20
+  lane_steps: 5625          # steps of the lane_surrogate_speed scenario (180 s)
 
 r1_20_cartpole_trajectories:
   seed: 0
@@ -46,6 +47,38 @@ r2_10_lane_dataset:
   n_steps: 3712    # 3712 steps of 32 ms = 118.8 s per scenario, as R2's dataset
   n_robots: 20
   lane_changes: true
+
+# Paper profile, sized to ~15 min on the 2 shared cores (worst case ~24 min), estimated from per-scene costs
+# measured here while other jobs ran (load ~3.8): one training epoch costs 0.10 (MLP), 0.10-0.15 (CNN),
+# 0.47-0.88 (LSTM, grows with n), 0.12-0.18 (GCN), 0.15-0.19 (GAT) ms per training scene (20 robots), the fix's
+# noise + 3-step rollout loss about 3x that; closed loops cost 0.6-4 ms per step for 8-20 scenes.
+# With r2_10's 16 scenarios x 3712 steps (split 11/3/2), train_stride 8 gives 5.1k training scenes (R2: 3712):
+#   CV 24 MLP fits x ~4.5 s ~ 110 s; training 5 models x 3 seeds x 15 epochs ~ 210 s (n=4) to 345 s (n=8);
+#   evaluation (open loop on 7.4k test scenes, 2500-step closed loops on 8 test + 12 val scenes) ~ 170 s;
+#   fix 2 models x 2 seeds ~ 150 s (MLP/CNN picked) to 520 s (LSTM picked, n=8); perturbed simulator
+#   2 x 2500 steps ~ 25 s; timing (simulator 5625 steps ~ 28 s, surrogates alone ~ 35 s, batched x 100 ~ 130 s)
+#   ~ 190 s; imports and figures ~ 20 s.  Total ~ 880 s typical, ~ 1410 s worst case.
+r2_20_lane_surrogates:
+  seed: 0
+  n_seeds: 3
+  epochs: 15
+  batch_size: 64
+  lr: 0.001
+  train_stride: 8           # windows every 8th step (0.26 s): 5.1k training scenes, R2's 3712-scene scale
+  cv_n_past: "1,2,4,8"      # R2 sweeps n = 1..10; a coarser grid (comma-separated: DVC cannot interpolate lists)
+  cv_n_future: "1,3,5"      # R2 sweeps m = 1..5
+  cv_folds: 2               # scenario-level folds over the 14 train + val scenarios
+  cv_epochs: 10
+  cv_model: mlp
+  cv_steps: 500             # 16 s closed loop per CV score
+  closed_loop_steps: 2500   # 80 s of the 118.8 s runs (R2: the whole scenario)
+  closed_loop_starts: 4     # per test scenario: 8 scenes x 20 robots
+  fix_noise_std: 0.005      # m / rad (about half a step of motion)
+  fix_rollout_steps: 3
+  fix_n_seeds: 2
+  timing_steps: 5625        # 180 s, R2's "3-minute simulation"
+  timing_scenes: 100
+  timing_repeats: 1
 
 r3_10_vehicles:
   seed: 0

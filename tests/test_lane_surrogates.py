@@ -295,3 +295,17 @@ def test_bad_arguments(runs, scaler):
         make_windows([runs[0], synthetic_run()], 1, 1)
     with pytest.raises(ValueError, match="match no step"):
         OracleSurrogate(runs[0], 3, 2, scaler=scaler)(torch.zeros(1, N_ROBOTS, 3, 4, dtype=torch.float64))
+
+
+@pytest.mark.parametrize("name", ["mlp", "gat"])
+def test_lean_closed_loop_equals_the_plain_feedback_loop(name, runs, scaler):
+    """closed_loop's in-place NumPy loop is the plain torch loop (predict_deltas + shift_history) exactly."""
+    model = make_surrogate(name, 3, 2, 20, scaler=scaler, seed=1)
+    past = torch.as_tensor(make_windows(runs, 3, 2).past[:2])
+    expected = [past[:, :, -1]]
+    with torch.no_grad():
+        for _ in range(15):
+            past = shift_history(past, model.predict_deltas(past)[:, :, 0])
+            expected.append(past[:, :, -1])
+    got = closed_loop(model, make_windows(runs, 3, 2).past[:2], 15)
+    np.testing.assert_allclose(got, torch.stack(expected, 1).numpy(), rtol=0, atol=1e-12)

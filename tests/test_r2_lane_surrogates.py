@@ -123,7 +123,7 @@ def tiny(tmp_path_factory):
     times = experiment.timing(models, params.timing_steps, params.timing_scenes, params.seed)
     a.update(sim_ref=sim_ref, baselines=baselines, fix=fix, fix_summary=fix_summary, models=models, times=times,
              table=experiment.table_6_1(a["summary"], times, sim_ref),
-             metrics=experiment.metrics(a["summary"], fix_summary, times, a["cv_sum"], baselines, fix["names"], sim_ref))
+             metrics=experiment.metrics(params, a["summary"], fix_summary, times, a["cv_sum"], baselines, fix["names"], sim_ref))
     return out
 
 

@@ -84,6 +84,7 @@ GRAPH = ("gcn", "gat")
 MODEL_KEYS = {"mlp": "MLP", "cnn": "CNN", "lstm": "LSTM", "gcn": "GNN: GCN", "gat": "GNN: GAT"}
 SIMULATOR_KEY = "WeBots"
 TABLE_6_1 = "r2_table6_1_model_comparison"
+STEP_S = 0.032                          # s, R2's (and the dataset's) control step
 STEPS_180S = 5625                       # 180 s scenario at 32 ms per step
 CLOSED_LOOP_MIN_LANE_ACC = 0.9          # closed loop "yes" needs >= 90 % of robot-steps in the true lane
 CLOSED_LOOP_MAX_ADE_M = Track().lane_width   # ... and a mean position error of at most one lane width (0.2 m)
@@ -662,16 +663,19 @@ def table_6_1(summary: pd.DataFrame, times: pd.DataFrame, sim_ref: dict) -> pd.D
     return pd.DataFrame(rows)[cols]
 
 
-def metrics(summary: pd.DataFrame, fix_summary: pd.DataFrame, times: pd.DataFrame, cv_sum: pd.DataFrame,
-            baselines: pd.DataFrame, fix_names: list[str], sim_ref: dict) -> dict:
-    """Headline numbers (names used by data/claims/registry.csv); verdicts as 0/1 flags."""
+def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd.DataFrame, times: pd.DataFrame,
+            cv_sum: pd.DataFrame, baselines: pd.DataFrame, fix_names: list[str], sim_ref: dict) -> dict:
+    """Headline numbers (names used by data/claims/registry.csv); verdicts as 0/1 flags. ``rl_il_open_loop_compared``
+    is 0: R2's comparison with RL / imitation learning (chapter 6) is not part of this stage."""
     b = summary[summary["variant"] == "baseline"].set_index("surrogate")
     t = times.set_index("surrogate")
     n, mm = chosen_nm(cv_sum)
     m: dict = {"chosen_n_past": n, "chosen_n_future": mm, "cv_grid_points": len(cv_sum),
                "simulator_s_single": float(times.iloc[0]["single_s"]), "timed_steps": int(times.iloc[0]["steps"]),
                "timed_scenes": int(times.iloc[0]["scenes"]),
-               "closed_loop_max_ade_bound_m": CLOSED_LOOP_MAX_ADE_M, "closed_loop_min_lane_acc": CLOSED_LOOP_MIN_LANE_ACC}
+               "closed_loop_max_ade_bound_m": CLOSED_LOOP_MAX_ADE_M, "closed_loop_min_lane_acc": CLOSED_LOOP_MIN_LANE_ACC,
+               "closed_loop_steps": params.closed_loop_steps, "closed_loop_seconds": params.closed_loop_steps * STEP_S,
+               "n_seeds": params.n_seeds, "epochs": params.epochs, "rl_il_open_loop_compared": 0}
     for name in SURROGATES:
         r = b.loc[name]
         m.update({f"{name}_open_ade_m": r["open_ade_m"], f"{name}_open_fde_m": r["open_fde_m"],

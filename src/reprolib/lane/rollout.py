@@ -27,7 +27,7 @@ import torch
 
 from .surrogates import Surrogate
 from .track import Track, wrap_angle
-from .windows import Scaler, Windows, run_poses, shift_history
+from .windows import N_FEATURES, Scaler, Windows, pose_features, run_poses
 
 
 def _as_past(model: Surrogate, initial_history) -> torch.Tensor:
@@ -59,22 +59,44 @@ def open_loop(model: Surrogate, windows: Windows, batch_size: int = 1024) -> np.
 
 def closed_loop(model: Surrogate, initial_history, n_steps: int) -> np.ndarray:
     """Feed the model's first predicted delta back ``n_steps`` times (module docstring); raw initial
-    poses ``(B, N, n, 3)`` in, poses ``(B, n_steps+1, N, 3)`` (float64) out."""
+    poses ``(B, N, n, 3)`` in, poses ``(B, n_steps+1, N, 3)`` (float64) out.
+
+    The same arithmetic as ``shift_history(past, model.predict_deltas(past)[:, :, 0])`` per step, written
+    lean because this loop IS the surrogate's simulation time (Table 6.1): the scaled feature history is
+    kept and shifted in place (only the new pose is featurised and scaled), the element-wise work is
+    NumPy on small arrays (~1 us per op against ~5-10 us for a torch op), and only ``model.forward``
+    runs in torch, under ``inference_mode``."""
     if not (isinstance(n_steps, (int, np.integer)) and n_steps >= 0):
         raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
-    past = _as_past(model, initial_history)
-    out = torch.empty((past.shape[0], int(n_steps) + 1, past.shape[1], 3), dtype=torch.float64)
-    out[:, 0] = past[:, :, -1]
+    past = _as_past(model, initial_history).numpy()
+    B, N = past.shape[:2]
+    sc = model.scaler
+    in_lo, in_span = np.asarray(sc.in_lo), sc.in_span
+    out_lo, out_span = np.asarray(sc.out_lo), sc.out_span
+    dtype = torch.empty((), dtype=model.dtype).numpy().dtype
+    hist = np.ascontiguousarray(((pose_features(past) - in_lo) / in_span).astype(dtype))   # (B, N, n, 4)
+    hist_t = torch.from_numpy(hist)                       # shares memory with hist
+    pose = past[:, :, -1].copy()                          # (B, N, 3) float64
+    out = np.empty((B, int(n_steps) + 1, N, 3))
+    out[:, 0] = pose
+    feat = np.empty((B, N, N_FEATURES))
     was_training = model.training
     model.eval()
     try:
-        with torch.no_grad():
+        with torch.inference_mode():
             for t in range(int(n_steps)):
-                past = shift_history(past, model.predict_deltas(past)[:, :, 0])
-                out[:, t + 1] = past[:, :, -1]
+                y = model(hist_t)[:, :, 0].numpy()        # scaled first delta (B, N, 3)
+                pose += y * out_span + out_lo
+                pose[..., 2] = np.remainder(pose[..., 2] + np.pi, 2.0 * np.pi) - np.pi
+                out[:, t + 1] = pose
+                feat[..., :2] = pose[..., :2]
+                np.cos(pose[..., 2], out=feat[..., 2])
+                np.sin(pose[..., 2], out=feat[..., 3])
+                hist[:, :, :-1] = hist[:, :, 1:].copy()
+                hist[:, :, -1] = (feat - in_lo) / in_span
     finally:
         model.train(was_training)
-    return out.numpy()
+    return out
 
 
 def time_closed_loop(model: Surrogate, initial_history, n_steps: int) -> tuple[np.ndarray, dict]:
