@@ -5,6 +5,8 @@ r1_10_cartpole_lqr:
 
 benchmarks:
   repeats: 1
+  a3c_episodes_per_worker: 2
+  lane_steps: 200
 
 r1_20_cartpole_trajectories:
   n_train: 8
@@ -26,3 +28,47 @@ r1_40_cartpole_more_data:
   n_seeds: 1
   trajectory_epochs: 3
   n_boot: 1000
+
+r2_10_lane_dataset:
+  n_scenarios: 3
+  n_steps: 200
+
+r2_20_lane_surrogates:
+  n_seeds: 1
+  epochs: 2
+  train_stride: 1
+  cv_n_past: "1,4"
+  cv_n_future: "1,3"
+  cv_epochs: 2
+  cv_steps: 30
+  closed_loop_steps: 60
+  closed_loop_starts: 2
+  fix_n_seeds: 1
+  timing_steps: 100
+
+r3_10_vehicles:
+  drive_seconds: 6.0
+  n_resets: 50
+  cost_steps: 200
+
+r3_20_car_from_scratch:
+  n_seeds: 1
+  episodes_straight: 12
+  episodes_curved: 12
+  snapshot_every: 6
+
+r3_30_ship_from_scratch:
+  n_seeds: 1
+  episodes: 12
+  snapshot_every: 6
+
+r3_40_transfer_and_timing:
+  n_seeds: 1
+  episodes: 12
+  snapshot_every: 6
+  timing_episodes: 4
+
+r3_50_steering_penalty:
+  episodes_car: 12
+  episodes_ship: 12
+  snapshot_every: 6
