@@ -382,6 +382,10 @@ stages:
       - data/r3/ship_straight
       - data/r3/car_straight
       - data/r3/car_curved
+      - data/r3/ship_curved
+      - data/r3/ship_straight_1s
+      - data/r3/ship_straight_narrow
+      - data/r3/ship_straight_uniform
       - data/paper_values/r3_transfer_learning_timing.csv
       - data/paper_values/r3_results_facts.csv
       - src/reprolib/experiments/r3_results.py
@@ -408,6 +412,8 @@ stages:
       - reports/tables/r3_transfer_learning_timing.md: {cache: false}
       - reports/tables/r3_results_facts.csv: {cache: false}
       - reports/tables/r3_results_facts.md: {cache: false}
+      - reports/tables/r3_a3c_run_diagnosis.csv: {cache: false}
+      - reports/tables/r3_a3c_run_diagnosis.md: {cache: false}
       - reports/figures/r3_fig31_finetune_training.png: {cache: false}
       - reports/figures/r3_fig32_zero_shot_transfer.png: {cache: false}
       - reports/figures/r3_fig33_finetuned_performance.png: {cache: false}
@@ -534,6 +540,7 @@ stages:
       - reports/tables/r3_env_step_cost.csv
       - reports/tables/r3_table1_a3c_hyperparameters.csv
       - reports/tables/r3_results_facts.csv
+      - reports/tables/r3_a3c_run_diagnosis.csv
       - reports/figures/r3_sec4_1_car.png
       - reports/figures/r3_sec4_2_mariner_turn.png
       - reports/figures/r3_sec4_10_start_draws.png

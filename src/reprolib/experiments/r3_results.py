@@ -1,10 +1,15 @@
 """R3's result facts (``data/paper_values/r3_results_facts.csv``: the numbers sections 5.1-5.5 state in
-the text) beside ours, from the headline metrics of ``r3/40`` (notebook ``r3/40_transfer_and_timing``)."""
+the text) beside ours, from the headline metrics of ``r3/40`` (notebook ``r3/40_transfer_and_timing``),
+and the diagnosis of every A3C run of r3/20-r3/40: did it learn, and did its policy collapse?"""
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
-from .r3_path_following import SPECS, paper_table
+from .r3_path_following import PLATEAU_LAST, SPECS, WINDOW, moving_average, paper_table, plateau
+
+FIXED_LEVEL = 0.8     # the report's car plateau (section 5.1), for episodes_to_level
+SATURATED = 0.97      # last-100-episode mean |action| of a saturated (collapsed) policy
 
 # fact key of the paper table -> (our metric, how ours is defined)
 OURS = {
@@ -36,4 +41,30 @@ def result_facts(metrics: dict) -> pd.DataFrame:
                          "definition": "beta of our run (r3/50)"})
         else:
             raise ValueError(f"r3_results_facts has a fact {fact!r} with no counterpart here; known: {sorted(OURS)}")
+    return pd.DataFrame(rows)
+
+
+def episodes_to_level(scaled_reward, level: float, window: int = WINDOW) -> float:
+    """Episodes until the ``window``-episode moving average of the scaled reward first reaches the fixed
+    ``level`` (NaN if never): a sensitivity check of the plateau-relative rule of ``r3_path_following``."""
+    ma = moving_average(scaled_reward, window)
+    hit = np.flatnonzero(ma[window - 1:] >= level)
+    return float(hit[0] + window) if len(hit) else float("nan")
+
+
+def collapse_table(records: dict, level: float = FIXED_LEVEL) -> pd.DataFrame:
+    """Per run and seed (``records``: ``(run, seed) -> episode records``): the best 50-episode moving
+    average of the scaled reward, the plateau (last 100), the mean |action| of the last 100 episodes,
+    episodes to the fixed ``level``, and ``collapsed``: the policy ended saturated (last-100 mean |a| >=
+    :data:`SATURATED`) on a plateau below half its best -- the tanh mean stuck at +-1, from which the
+    gradient through tanh cannot bring it back."""
+    rows = []
+    for (run, seed), r in records.items():
+        scaled = r.scaled_reward.to_numpy()
+        peak = float(moving_average(scaled).max())
+        final_action = float(r.mean_abs_action.to_numpy()[-PLATEAU_LAST:].mean())
+        plateau_value = plateau(scaled)
+        rows.append({"run": run, "seed": seed, "episodes": len(r), "peak_moving_average": peak, "plateau": plateau_value,
+                     "final_mean_abs_action": final_action, f"episodes_to_{level:g}": episodes_to_level(scaled, level),
+                     "collapsed": bool(final_action >= SATURATED and plateau_value < 0.5 * peak)})
     return pd.DataFrame(rows)
