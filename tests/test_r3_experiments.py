@@ -92,3 +92,16 @@ def test_a3c_facts_are_table_1():
     facts = a3c_facts()
     assert facts["a3c_actor_width"] == 400 and facts["a3c_critic_width"] == 200
     assert facts["a3c_gamma"] == 0.95 and facts["a3c_entropy_beta"] == 0.01 and facts["a3c_actor_relu"] == 1
+
+
+def test_collapse_table_flags_saturated_runs_that_lost_their_reward():
+    from reprolib.experiments.r3_results import collapse_table, episodes_to_level
+
+    n = 300
+    good = pd.DataFrame({"scaled_reward": np.r_[np.zeros(100), np.ones(200)], "mean_abs_action": np.full(n, 0.5)})
+    lost = pd.DataFrame({"scaled_reward": np.r_[np.zeros(100), np.ones(100), np.full(100, 0.2)],
+                         "mean_abs_action": np.r_[np.full(200, 0.6), np.full(100, 1.0)]})
+    table = collapse_table({("a", 0): good, ("b", 0): lost}).set_index("run")
+    assert not table.collapsed["a"] and table.collapsed["b"]
+    assert table.loc["a", "episodes_to_0.8"] == episodes_to_level(good.scaled_reward, 0.8) == 140
+    assert table.loc["b", "peak_moving_average"] == 1.0 and table.loc["b", "plateau"] == pytest.approx(0.2)
