@@ -32,8 +32,8 @@ r1_30_cartpole_models:
 
 r1_40_cartpole_more_data:
   seed: 0
-  n_train: 500   # section 7.1 suggests 1000 + 1000: set n_train 1000 and n_test 1000 for the full study (about 1 h more on 2 cores)
-  n_test: 200
+  n_train: 1000  # section 7.1: 1000 + 1000 trajectories per NN depth (about 1 h on 2 cores; 500 + 200 took 22 min)
+  n_test: 1000
   popsize: 32
   max_iter: 100
   n_workers: 2
