@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from reprolib.lane import LaneScenario, Track, simulate, wrap_angle
-from reprolib.lane.graphs import knn_graph, radius_graph
+from reprolib.lane.graphs import knn_graph, radius_adjacency, radius_graph
 from reprolib.lane.rollout import (OracleSurrogate, ade, closed_loop, fde, heading_error, lane_accuracy, open_loop,
                                    predicted_lanes, reference, time_closed_loop)
 from reprolib.lane.surrogates import SURROGATES, make_surrogate
@@ -127,6 +127,10 @@ def test_graph_builders_match_brute_force():
         return i != j and d[j] <= r and nearest(k, False)(i, j, np.where(d <= r, d, np.inf))
 
     assert as_pairs(radius_graph(tpos, r, max_neighbours=3)) == brute_edges(pos, radius_nearest)
+    adj = radius_adjacency(tpos, r)                                  # the dense mask the GNNs take
+    assert adj.shape == (4, 15, 15) and adj.dtype == torch.bool
+    assert sorted((b * 15 + j, b * 15 + i) for b, i, j in adj.nonzero().tolist()) == \
+        sorted(brute_edges(pos, lambda i, j, d: i != j and d[j] <= r))
     for k, loop in ((1, False), (4, False), (14, False), (2, True)):
         assert as_pairs(knn_graph(tpos, k, loop=loop)) == brute_edges(pos, nearest(k, loop))
     # float32 positions, a single scene, and a NaN robot with no edges
@@ -157,6 +161,35 @@ def test_model_output_shapes(name, runs):
         assert model(x[:, :5]).shape == (4, 5, 2, 3)
     with pytest.raises(ValueError, match="n_past=3"):
         model(x[:, :, :1])
+
+
+@pytest.mark.parametrize("name", ["gcn", "gat"])
+def test_dense_gnn_equals_message_passing_layers(name, runs, scaler):
+    """The surrogates' dense GNN layers compute what PyG's sparse GCNConv / GATConv (self-loops added)
+    compute on the edge list of the same radius graph, with the same weights."""
+    from torch_geometric.nn import GATConv, GCNConv
+    model = make_surrogate(name, 3, 2, N_ROBOTS, scaler=scaler, seed=3, radius=0.4)
+    x = torch.as_tensor(scaler.transform(make_windows(runs[1], 3, 2).subset(slice(0, 6)))[0], dtype=torch.float32)
+    x[2, 4, -1, :2] = float("nan")                           # a diverged robot: no neighbours, NaN itself
+    busiest = int(radius_adjacency(model.last_positions(x)[3:4], model.radius).sum(-1).argmax())
+    x[3, busiest, 0, 2] = float("nan")    # NaN heading, finite position: NaN spreads to its neighbours
+    edge_index = radius_graph(model.last_positions(x), model.radius)
+    B, N = x.shape[:2]
+    z = x.reshape(B * N, -1)
+    for dense in model.convs:
+        if name == "gcn":
+            sparse = GCNConv(dense.in_channels, dense.out_channels)
+        else:
+            sparse = GATConv(dense.in_channels, dense.out_channels, heads=dense.heads)
+        sparse.load_state_dict({k: v.reshape(sparse.state_dict()[k].shape) for k, v in dense.state_dict().items()})
+        z = torch.relu(sparse(z, edge_index))
+    expected = model.fc(z).reshape(B, N, 2, 3)
+    got = model(x)
+    finite = torch.isfinite(expected)
+    assert torch.equal(finite, torch.isfinite(got)) and finite[0].all() and not finite[2, 4].any()
+    assert finite[2].sum() == (N - 1) * 6 and 1 < (~finite[3].all(-1).all(-1)).sum() < N
+    torch.testing.assert_close(got[finite], expected[finite], rtol=1e-5, atol=1e-6)
+    assert edge_index.shape[1] > 2 * B              # the graphs have edges beyond the self-loops
 
 
 @pytest.mark.parametrize("name", SURROGATES)

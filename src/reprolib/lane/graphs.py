@@ -1,8 +1,10 @@
-"""Neighbour graphs of batched robot positions, as PyG ``edge_index`` tensors.
+"""Neighbour graphs of batched robot positions: dense adjacency masks and PyG ``edge_index`` tensors.
 
 Hand-written because ``torch_geometric.nn.radius_graph`` / ``knn_graph`` need ``pyg-lib`` or
 ``torch-cluster``, which are not installed (only pure-PyTorch PyG layers work here); the graphs are
 small (N = 20 robots per scene), so a dense ``torch.cdist`` per scene is cheap and vectorised over scenes.
+:func:`radius_adjacency` gives the ``(B, N, N)`` mask the surrogates' dense GNN layers take;
+:func:`radius_graph` and :func:`knn_graph` give the sparse ``edge_index`` of PyG's message-passing layers.
 
 Conventions
 -----------
@@ -41,13 +43,10 @@ def _nearest_mask(dist: torch.Tensor, allowed: torch.Tensor, k: int) -> torch.Te
     return mask & allowed
 
 
-def radius_graph(pos: torch.Tensor, radius: float, max_neighbours: int | None = None,
-                 loop: bool = False) -> torch.Tensor:
-    """Edges ``j -> i`` between nodes of the same scene with ``|pos_i - pos_j| <= radius`` (m).
-
-    ``max_neighbours``: keep only the nearest that many sources per target (ties: lower index);
-    ``loop``: include self-edges ``i -> i``. Returns ``edge_index (2, E)`` (module docstring).
-    """
+def radius_adjacency(pos: torch.Tensor, radius: float, max_neighbours: int | None = None,
+                     loop: bool = False) -> torch.Tensor:
+    """Boolean ``adj (B, N, N)``, ``adj[b, i, j]`` true for an edge ``j -> i`` (``|pos_i - pos_j| <= radius``
+    m, same scene); ``max_neighbours`` and ``loop`` as :func:`radius_graph`."""
     if not radius >= 0:
         raise ValueError(f"radius must be >= 0, got {radius}")
     if max_neighbours is not None and not (isinstance(max_neighbours, int) and max_neighbours >= 1):
@@ -58,7 +57,17 @@ def radius_graph(pos: torch.Tensor, radius: float, max_neighbours: int | None = 
         adj &= ~torch.eye(pos.shape[1], dtype=torch.bool, device=pos.device)
     if max_neighbours is not None and max_neighbours < pos.shape[1]:
         adj = _nearest_mask(dist, adj, max_neighbours)
-    return _edges(adj)
+    return adj
+
+
+def radius_graph(pos: torch.Tensor, radius: float, max_neighbours: int | None = None,
+                 loop: bool = False) -> torch.Tensor:
+    """Edges ``j -> i`` between nodes of the same scene with ``|pos_i - pos_j| <= radius`` (m).
+
+    ``max_neighbours``: keep only the nearest that many sources per target (ties: lower index);
+    ``loop``: include self-edges ``i -> i``. Returns ``edge_index (2, E)`` (module docstring).
+    """
+    return _edges(radius_adjacency(pos, radius, max_neighbours, loop))
 
 
 def knn_graph(pos: torch.Tensor, k: int, loop: bool = False) -> torch.Tensor:

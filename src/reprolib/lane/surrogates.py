@@ -22,16 +22,20 @@ Architectures (hidden sizes are constructor arguments; defaults in brackets)
   exactly ``n_robots`` robots.
 - ``lstm``: per robot, an ``LSTM(F, hidden)`` over its n past poses (oldest first), the last hidden
   state through a linear head to ``m*3`` [64]; N-agnostic.
-- ``gcn``: two ``GCNConv`` (``n*F -> hidden -> hidden``, ReLU) and two fully connected layers
+- ``gcn``: two GCN layers (``n*F -> hidden -> hidden``, ReLU) and two fully connected layers
   (``hidden -> hidden -> m*3``, ReLU between) [64]; N-agnostic.
-- ``gat``: two ``GATConv`` with 2 heads each, concatenated (``n*F -> 2*hidden -> 2*hidden``, ReLU), and
+- ``gat``: two GAT layers with 2 heads each, concatenated (``n*F -> 2*hidden -> 2*hidden``, ReLU), and
   two fully connected layers (``2*hidden -> hidden -> m*3``, ReLU) [32], as R2 section 3.3; N-agnostic.
 
 The GNNs rebuild their graph on **every** forward pass (R2 section 3.4: the graph is dynamic) from the
-robots' last positions in the history, unscaled to metres, with :func:`reprolib.lane.graphs.radius_graph`
+robots' last positions in the history, unscaled to metres, with :func:`reprolib.lane.graphs.radius_adjacency`
 (``radius`` [0.5 m]: a robot sees the robots ahead and behind in its lane and those in the adjacent lanes,
 0.2 m apart; ``max_neighbours`` [None]). Both conv layers add self-loops, so a robot with no neighbour
-keeps its own features. The time spent building graphs accumulates in ``graph_seconds`` (and
+keeps its own features. The layers are PyG's *dense* ones (``DenseGCNConv``, ``DenseGATConv``) on the
+``(B, N, N)`` adjacency: the same functions as ``GCNConv`` / ``GATConv`` with self-loops (same parameters;
+equal outputs, tested), but batched matrix products instead of edge-list gathers and scatters, which for
+N = 20 robots per scene is ~3x faster in the closed loop (one scene) and no graph is flattened to an
+``edge_index``. The time spent building graphs accumulates in ``graph_seconds`` (and
 ``graph_calls``); the caller resets it with :meth:`Surrogate.reset_graph_timer`.
 """
 from __future__ import annotations
@@ -41,7 +45,7 @@ import time
 import torch
 from torch import nn
 
-from .graphs import radius_graph
+from .graphs import radius_adjacency
 from .windows import N_FEATURES, Scaler, pose_features
 
 SURROGATES = ("mlp", "cnn", "lstm", "gcn", "gat")
@@ -168,43 +172,54 @@ class _GraphSurrogate(Surrogate):
         self.radius, self.max_neighbours = float(radius), max_neighbours
 
     def graph(self, history: torch.Tensor) -> torch.Tensor:
-        """``edge_index`` over the ``B*N`` robots of a scaled history, timed into ``graph_seconds``."""
+        """Adjacency ``(B, N, N)`` (model dtype, 1 for an edge ``j -> i`` at ``[b, i, j]``, no self-loops:
+        the layers add them) of a scaled history's last positions, timed into ``graph_seconds``."""
         t0 = time.perf_counter()
-        edge_index = radius_graph(self.last_positions(history).detach(), self.radius, self.max_neighbours)
+        adj = radius_adjacency(self.last_positions(history).detach(), self.radius, self.max_neighbours)
+        adj = adj.to(history.dtype)
         self.graph_seconds += time.perf_counter() - t0
         self.graph_calls += 1
-        return edge_index
+        return adj
 
     def forward(self, history):
         B, N = self.check_history(history)
-        edge_index = self.graph(history)
-        z = history.reshape(B * N, -1)
+        adj = self.graph(history)
+        z = history.reshape(B, N, -1)
+        bad = ~torch.isfinite(z).all(-1)                 # (B, N) robots with non-finite inputs (diverged)
         for conv in self.convs:
-            z = torch.relu(conv(z, edge_index))
+            if bad.any():
+                # A dense product would spread 0 * NaN to the whole scene; as with an edge list, only a
+                # bad robot and those that aggregate it turn NaN: zero it, compute, mark the reached.
+                z = z.masked_fill(bad[..., None], 0.0)
+                bad = bad | (torch.bmm(adj, bad[..., None].to(adj.dtype))[..., 0] > 0)
+                z = torch.relu(conv(z, adj)).masked_fill(bad[..., None], float("nan"))
+            else:
+                z = torch.relu(conv(z, adj))
         return self.fc(z).reshape(B, N, self.n_future, 3)
 
 
 class GCNSurrogate(_GraphSurrogate):
-    """Two GCNConv + two fully connected layers on the per-step radius graph (module docstring)."""
+    """Two GCN layers + two fully connected layers on the per-step radius graph (module docstring)."""
 
     def __init__(self, n_past, n_future, n_robots, *, scaler, hidden: int = 64, radius: float = DEFAULT_RADIUS,
                  max_neighbours: int | None = None):
         super().__init__(n_past, n_future, n_robots, scaler, radius, max_neighbours)
-        from torch_geometric.nn import GCNConv   # imported here: torch_geometric takes ~3 s to import
+        from torch_geometric.nn import DenseGCNConv   # imported here: torch_geometric takes ~3 s to import
         h = _check_count("hidden", hidden)
-        self.convs = nn.ModuleList([GCNConv(n_past * self.n_features, h), GCNConv(h, h)])
+        self.convs = nn.ModuleList([DenseGCNConv(n_past * self.n_features, h), DenseGCNConv(h, h)])
         self.fc = nn.Sequential(nn.Linear(h, h), nn.ReLU(), nn.Linear(h, n_future * 3))
 
 
 class GATSurrogate(_GraphSurrogate):
-    """Two 2-head GATConv + two fully connected layers on the per-step radius graph (module docstring)."""
+    """Two 2-head GAT layers + two fully connected layers on the per-step radius graph (module docstring)."""
 
     def __init__(self, n_past, n_future, n_robots, *, scaler, hidden: int = 32, heads: int = 2,
                  radius: float = DEFAULT_RADIUS, max_neighbours: int | None = None):
         super().__init__(n_past, n_future, n_robots, scaler, radius, max_neighbours)
-        from torch_geometric.nn import GATConv   # imported here: torch_geometric takes ~3 s to import
+        from torch_geometric.nn import DenseGATConv   # imported here: torch_geometric takes ~3 s to import
         h, k = _check_count("hidden", hidden), _check_count("heads", heads)
-        self.convs = nn.ModuleList([GATConv(n_past * self.n_features, h, heads=k), GATConv(h * k, h, heads=k)])
+        self.convs = nn.ModuleList([DenseGATConv(n_past * self.n_features, h, heads=k),
+                                    DenseGATConv(h * k, h, heads=k)])
         self.fc = nn.Sequential(nn.Linear(h * k, h), nn.ReLU(), nn.Linear(h, n_future * 3))
 
 
