@@ -778,12 +778,7 @@ def plot_training(axes, records: Mapping[tuple, TrainingRecord]):
         axes.plot(ep, rec.train_loss, color=COLORS[name], label=f"{MODEL_KEYS[name]} train (seed {seed})")
         if rec.val_loss:
             axes.plot(ep, rec.val_loss, color=COLORS[name], ls="--", label=f"{MODEL_KEYS[name]} val")
-    axes.set_yscale("log")
-    axes.set_xlabel("epoch")
-    axes.set_ylabel("MSE of min-max scaled deltas (dimensionless)")
-    axes.grid(alpha=0.3, which="both")
-    axes.legend(fontsize=7, ncol=2)
-    return axes
+    return _log_axes(axes, "epoch", "MSE of min-max scaled deltas (dimensionless)", ncol=2)
 
 
 def plot_open_loop(axes, model: Surrogate, run: dict, track: Track, start: int, length: int, robots=(0, 1, 2),
@@ -829,13 +824,19 @@ def plot_closed_loop(axes, pred_poses: np.ndarray, true_poses: np.ndarray, track
             err = np.hypot(*(pred_poses[1:, i, :2] - true_poses[1:, i, :2]).T)
         ax_err.plot(t[1:], err, color=c, lw=1, label=f"robot {i}")
     ax_err.axhline(CLOSED_LOOP_MAX_ADE_M, color="k", lw=0.8, ls=":", label="one lane width")
-    ax_err.set_yscale("log")
-    ax_err.set_xlabel("time since the start (s)")
-    ax_err.set_ylabel("position error (m)")
-    ax_err.grid(alpha=0.3, which="both")
-    ax_err.legend(fontsize=7)
+    _log_axes(ax_err, "time since the start (s)", "position error (m)")
     _frame(ax, track, title)
     return axes
+
+
+def _log_axes(ax, xlabel: str, ylabel: str, ncol: int = 1):
+    """Log y axis, labels, grid and a small legend: the style of every error/loss panel here."""
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, ncol=ncol)
+    return ax
 
 
 def _frame(ax, track: Track, title: str):
@@ -857,12 +858,7 @@ def plot_error_growth(ax, curves: Mapping[str, np.ndarray], dt: float, styles: M
         ax.plot(t[1:], curve[1:], color=COLORS.get(base, "k"), ls=styles.get(name, "-"),
                 label=labels.get(name, MODEL_KEYS.get(name, name)))
     ax.axhline(CLOSED_LOOP_MAX_ADE_M, color="k", lw=0.8, ls=":", label=f"one lane width ({CLOSED_LOOP_MAX_ADE_M} m)")
-    ax.set_yscale("log")
-    ax.set_xlabel("time since the closed-loop start (s)")
-    ax.set_ylabel("mean position error (m)")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, ncol=2)
-    return ax
+    return _log_axes(ax, "time since the closed-loop start (s)", "mean position error (m)", ncol=2)
 
 
 def pick_robots(lanes, k: int = 3) -> list[int]:
