@@ -457,6 +457,37 @@ stages:
     metrics:
       - reports/metrics/r3_50_steering_penalty.json: {cache: false}
 
+  r3_60_a3c_stability:
+    cmd: >-
+      mkdir -p reports/executed/r3 && papermill notebooks/r3/60_a3c_stability.ipynb reports/executed/r3/60_a3c_stability.ipynb
+      -k python3 --log-level WARNING --no-progress-bar
+      -p output_root .
+      -p seed ${r3_60_a3c_stability.seed}
+      -p n_seeds ${r3_60_a3c_stability.n_seeds}
+      -p episodes ${r3_60_a3c_stability.episodes}
+      -p n_workers ${r3_60_a3c_stability.n_workers}
+    deps:
+      - notebooks/r3/60_a3c_stability.ipynb
+      - src/reprolib/experiments/r3_a3c_stability.py
+      - src/reprolib/experiments/r3_results.py
+      - src/reprolib/experiments/r3_path_following.py
+      - src/reprolib/rl/a3c.py
+      - src/reprolib/envs/path_following.py
+      - src/reprolib/envs/mariner.py
+      - src/reprolib/paths.py
+      - src/reprolib/plotting.py
+    params:
+      - r3_60_a3c_stability
+    outs:
+      - data/r3/a3c_stability
+      - reports/tables/r3_a3c_stability_runs.csv: {cache: false}
+      - reports/tables/r3_a3c_stability_runs.md: {cache: false}
+      - reports/tables/r3_a3c_stability.csv: {cache: false}
+      - reports/tables/r3_a3c_stability.md: {cache: false}
+      - reports/figures/r3_a3c_stability_curves.png: {cache: false}
+    metrics:
+      - reports/metrics/r3_60_a3c_stability.json: {cache: false}
+
   benchmarks:
     cmd:
       - python benchmarks/cartpole_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}
@@ -577,6 +608,10 @@ stages:
       - reports/figures/r3_fig34_steering_penalty_car.png
       - reports/figures/r3_fig35_penalty_circling_ship.png
       - reports/metrics/r3_50_steering_penalty.json
+      - reports/tables/r3_a3c_stability_runs.csv
+      - reports/tables/r3_a3c_stability.csv
+      - reports/figures/r3_a3c_stability_curves.png
+      - reports/metrics/r3_60_a3c_stability.json
       - reports/benchmarks/a3c_workers_car.json
       - reports/benchmarks/a3c_workers_ship.json
       - reports/benchmarks/r3_env_step_cost.json

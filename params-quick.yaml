@@ -72,3 +72,7 @@ r3_50_steering_penalty:
   episodes_car: 12
   episodes_ship: 12
   snapshot_every: 6
+
+r3_60_a3c_stability:
+  n_seeds: 1
+  episodes: 12

@@ -116,3 +116,9 @@ r3_50_steering_penalty:
   episodes_ship: 600
   n_workers: 2
   snapshot_every: 100
+
+r3_60_a3c_stability:
+  seed: 0
+  n_seeds: 3
+  episodes: 600      # as r3/30's Mariner runs; 4 variants x 3 seeds, about 15 min on 2 cores
+  n_workers: 2

@@ -1,4 +1,5 @@
 """R3 experiment machinery: convergence rule, section 5.5's arithmetic, runs on disk, performance metrics."""
+import dataclasses
 import math
 
 import numpy as np
@@ -105,3 +106,33 @@ def test_collapse_table_flags_saturated_runs_that_lost_their_reward():
     assert not table.collapsed["a"] and table.collapsed["b"]
     assert table.loc["a", "episodes_to_0.8"] == episodes_to_level(good.scaled_reward, 0.8) == 140
     assert table.loc["b", "peak_moving_average"] == 1.0 and table.loc["b", "plateau"] == pytest.approx(0.2)
+
+
+def test_stability_variants_change_one_setting_of_table_1():
+    from reprolib.experiments import r3_a3c_stability as S
+    base = E.config_for(E.SPECS["ship_straight"], 3, 2, 50)
+    assert S.variant_config("table1", 3, 50, 2) == base
+    assert S.variant_config("actor_lr_1e-4", 3, 50, 2) == dataclasses.replace(base, actor_lr=1e-4)
+    assert S.variant_config("lock_updates", 3, 50, 2) == dataclasses.replace(base, lock_updates=True)
+    assert S.variant_config("one_worker", 3, 50, 2) == dataclasses.replace(base, n_workers=1)
+    with pytest.raises(ValueError, match="unknown variant 'adam'; allowed: table1, actor_lr_1e-4"):
+        S.variant_config("adam", 0, 50, 2)
+
+
+def test_stability_tables_count_levels_saturation_and_collapse():
+    from reprolib.experiments import r3_a3c_stability as S
+    n = 300
+    curves = {("table1", 0): (np.r_[np.full(150, 0.9), np.full(150, 0.1)], 1.0),   # learned, then saturated
+              ("table1", 1): (np.full(n, 0.95), 0.5),                                       # learned
+              ("one_worker", 0): (np.full(n, 0.2), 0.99)}                                   # never learned, saturated
+    records = pd.concat([pd.DataFrame({"variant": v, "seed": s, "scaled_reward": r, "mean_abs_action": a,
+                                       "cpu_s": 0.5e-3, "step_s": 1e-3}) for (v, s), (r, a) in curves.items()])
+    runs = S.run_table(records)
+    assert list(runs.variant) == ["table1", "table1", "one_worker"]
+    assert list(runs.saturated) == [True, False, True] and list(runs.collapsed) == [True, False, False]
+    assert runs["episodes_to_0.8"].notna().tolist() == [True, True, False]
+    np.testing.assert_allclose(runs.cpu_share, 0.5)
+    summary = S.variant_summary(runs).set_index("variant")
+    assert summary.loc["table1", ["runs", "reach_level", "saturated", "collapsed"]].tolist() == [2, 2, 1, 1]
+    assert summary.loc["one_worker", ["runs", "reach_level", "saturated", "collapsed"]].tolist() == [1, 0, 1, 0]
+    assert summary.loc["table1", "plateau_mean"] == pytest.approx((0.1 + 0.95) / 2)
