@@ -35,7 +35,7 @@ from .r3_results import FIXED_LEVEL, SATURATED, collapse_table
 
 BASE_RUN = "ship_straight"
 RECORDS_FILE = "data/r3/a3c_stability/episodes.csv"
-# variant -> A3CConfig fields that differ from Table 1 (n_workers overrides the stage's worker count)
+# variant -> A3CConfig fields that differ from Table 1 (n_workers replaces the stage's worker count)
 VARIANTS = {
     "table1": {},
     "actor_lr_1e-4": {"actor_lr": 1e-4},
@@ -58,10 +58,7 @@ def variant_config(variant: str, seed: int, episodes: int, n_workers: int) -> a3
     """r3/30's ``ship_straight`` configuration with ``variant``'s changes."""
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}")
-    changes = dict(VARIANTS[variant])
-    workers = changes.pop("n_workers", n_workers)
-    config = rpf.config_for(rpf.SPECS[BASE_RUN], seed, workers, episodes)
-    return dataclasses.replace(config, **changes)
+    return dataclasses.replace(rpf.config_for(rpf.SPECS[BASE_RUN], seed, n_workers, episodes), **VARIANTS[variant])
 
 
 def train_variants(params: StabilityParams, progress: bool = True) -> pd.DataFrame:
@@ -80,8 +77,7 @@ def train_variants(params: StabilityParams, progress: bool = True) -> pd.DataFra
 def save_records(records: pd.DataFrame, root: Path | str) -> Path:
     """Write the episode records to ``<root>/`` :data:`RECORDS_FILE` (atomically) and return the path."""
     path = Path(root) / RECORDS_FILE
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
+    with atomic_path(path) as tmp:                  # creates the directory
         records.to_csv(tmp, index=False, lineterminator="\n")
     return path
 
