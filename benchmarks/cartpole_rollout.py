@@ -10,10 +10,10 @@ import argparse
 
 import numpy as np
 
-from reprolib.envs import make
+from reprolib.envs.registry import make
 from reprolib.envs.cartpole import CartPoleParams, linearize, rollout, sample_initial_states
 from reprolib.pipeline.benchmark import best_time, write_benchmark
-from reprolib.policies import lqr_action, lqr_gain
+from reprolib.policies.lqr import lqr_action, lqr_gain
 
 
 def main(repeats: int, seed: int, n_envs: int = 1000, horizon: int = 250, loop_episodes: int = 4):

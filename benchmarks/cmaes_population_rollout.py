@@ -20,10 +20,10 @@ import argparse
 
 import numpy as np
 
-from reprolib.envs import make
+from reprolib.envs.registry import make
 from reprolib.envs.cartpole import CartPoleParams, rollout, sample_initial_states
 from reprolib.pipeline.benchmark import best_time, write_benchmark
-from reprolib.policies import forward, make_policy, n_params
+from reprolib.policies.nn import forward, make_policy, n_params
 from reprolib.policies.cmaes import DEFAULT_MAX_ITER, DEFAULT_OBJECTIVE, DEFAULT_POPSIZE, DEFAULT_SIGMA0
 from reprolib.policies.trajectories import generate_nn_dataset, is_asymptotically_stable, long_run_stable
 

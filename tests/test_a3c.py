@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from reprolib.rl import A3CConfig, Actor, Critic, SharedAdam, WorkerError, evaluate, load_checkpoint, train
+from reprolib.rl.a3c import (A3CConfig, Actor, Critic, SharedAdam, WorkerError, evaluate, load_checkpoint,
+                             train)
 from reprolib.rl.a3c import RECORD_COLUMNS, checkpoint_path, timing_summary
 from reprolib.rl.toy import ENV_ID, Tracking1DEnv
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from reprolib.envs import ENV_IDS, EPISODE_STEPS, make
+from reprolib.envs.registry import ENV_IDS, EPISODE_STEPS, make
 from reprolib.envs.car import (CarParams, CarPathEnv, CarSim, ackermann_angles, bicycle_angle, fit_circle,
                                measure_top_speed, measure_turning_radius)
 

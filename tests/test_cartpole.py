@@ -7,11 +7,11 @@ import sympy as sp
 from gymnasium.utils.env_checker import check_env
 
 from reprolib.analysis.linear_systems import zoh_discretize
-from reprolib.envs import ENV_IDS, make
+from reprolib.envs.registry import ENV_IDS, make
 from reprolib.envs.cartpole import (
     CartPoleEnv, CartPoleParams, derivatives, dynamics, failed, linearize, rollout, sample_initial_states,
 )
-from reprolib.policies import lqr_action, lqr_gain
+from reprolib.policies.lqr import lqr_action, lqr_gain
 
 ODD = CartPoleParams(M=1.3, m=0.25, L=1.7, g=9.81)  # L != 1 exposes eq. 14's printed denominator
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from reprolib.envs.cartpole import CartPoleParams, dynamics, lqr_cost, rollout
-from reprolib.policies import forward, n_params
+from reprolib.policies.nn import forward, n_params
 from reprolib.policies.cmaes import (LOST_STEP_PENALTY, cost_to_go_matrix, population_cost, search_policies,
                                      search_policy, steps_survived, trajectory_cost)
 

@@ -1,7 +1,6 @@
 """Same seed -> byte-identical tables and data; another seed -> different ones."""
 import hashlib
 
-import pytest
 
 from reprolib.experiments import r1_cartpole_lqr as experiment
 from reprolib.pipeline import Run

@@ -2,9 +2,11 @@
 import numpy as np
 import pytest
 
-from reprolib.lane import (STATE_NAMES, BehaviourParams, LaneScenario, LaneSimulator, State, Track,
-                           delta_ranges, downsample_majority, load_run, minmax_scale, minmax_unscale,
-                           position_ranges, save_run, scenario_from_dataset, simulate, split_by_scenario)
+from reprolib.lane.behaviour import STATE_NAMES, BehaviourParams, State
+from reprolib.lane.simulator import LaneScenario, LaneSimulator, simulate
+from reprolib.lane.track import Track
+from reprolib.lane.dataset import (delta_ranges, downsample_majority, load_run, minmax_scale, minmax_unscale,
+                                   position_ranges, save_run, scenario_from_dataset, split_by_scenario)
 from reprolib.lane.behaviour import idm_acceleration, wheel_speeds
 from reprolib.lane.simulator import ROBOT_RADIUS, RobotParams
 

@@ -3,14 +3,15 @@ import numpy as np
 import pytest
 import torch
 
-from reprolib.lane import LaneScenario, Track, simulate, wrap_angle
+from reprolib.lane.simulator import LaneScenario, simulate
+from reprolib.lane.track import Track, wrap_angle
 from reprolib.lane.graphs import knn_graph, radius_adjacency, radius_graph
 from reprolib.lane.rollout import (OracleSurrogate, ade, closed_loop, fde, heading_error, lane_accuracy, open_loop,
                                    predicted_lanes, reference, time_closed_loop)
 from reprolib.lane.surrogates import SURROGATES, make_surrogate
 from reprolib.lane.training import _perturb, train_surrogate
 from reprolib.lane.windows import Scaler, make_windows, run_poses, shift_history
-from reprolib.models import TrainingDiverged
+from reprolib.common.torch_training import TrainingDiverged
 
 N_ROBOTS = 20
 

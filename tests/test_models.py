@@ -6,13 +6,14 @@ import pytest
 import torch
 
 from reprolib.envs.cartpole import dynamics, linearize, rollout, sample_initial_states
-from reprolib.models import (
-    MinMaxScaler, OneStepConfig, Standardizer, TrainingDiverged, TrajectoryConfig, check_dataset, make_scaler,
-    predict, predict_ensemble, rollout_closed_loop, rollout_open_loop, scaler_from_dict, train_ensemble,
-    train_one_step, train_trajectory,
-)
+from reprolib.models.normalize import MinMaxScaler, Standardizer, make_scaler, scaler_from_dict
+from reprolib.models.one_step import (OneStepConfig, check_dataset, rollout_closed_loop, rollout_open_loop,
+                                      train_one_step)
+from reprolib.common.torch_training import TrainingDiverged
+from reprolib.models.trajectory import (TrajectoryConfig, predict, predict_ensemble, train_ensemble,
+                                        train_trajectory)
 from reprolib.models.trajectory import training_samples
-from reprolib.policies import lqr_gain
+from reprolib.policies.lqr import lqr_gain
 
 K_OPT = lqr_gain(*linearize())[0]
 

@@ -1,12 +1,11 @@
 """Path-following observation, reward (section 4.5) and the Mariner gymnasium env."""
 import math
 
-import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from reprolib.envs import ENV_IDS, EPISODE_STEPS, make
+from reprolib.envs.registry import ENV_IDS, EPISODE_STEPS, make
 from reprolib.envs.path_following import MarinerPathEnv, observation, path_reward, steering_penalty
 
 ENV_ID = "reprolib/MarinerPath-v0"

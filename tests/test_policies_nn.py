@@ -2,10 +2,9 @@
 import numpy as np
 import pytest
 
-import reprolib.policies as policies
 from reprolib.envs.cartpole import linearize
-from reprolib.policies import (DEPTHS, flatten, forward, layer_sizes, lqr_gain, make_policy, n_params,
-                               sample_lqr_gains, unflatten)
+from reprolib.policies.nn import DEPTHS, flatten, forward, layer_sizes, make_policy, n_params, unflatten
+from reprolib.policies.lqr import lqr_gain, sample_lqr_gains
 
 
 @pytest.mark.parametrize("depth, count", [(0, 31), (1, 61), (3, 121), (5, 181)])
@@ -81,7 +80,3 @@ def test_sample_lqr_gains_shape_range_and_seeding():
     with pytest.raises(ValueError, match="low=2"):
         sample_lqr_gains(K, 3, np.random.default_rng(0), low=2, high=1)
 
-
-def test_package_exports():
-    for name in ("lqr_action", "lqr_gain", "sample_lqr_gains", "n_params", "unflatten", "forward"):
-        assert name in policies.__all__ and hasattr(policies, name)

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from reprolib.envs.cartpole import linearize, rollout
-from reprolib.policies import lqr_gain, n_params
+from reprolib.policies.lqr import lqr_gain
+from reprolib.policies.nn import n_params
 from reprolib.policies.cmaes import trajectory_cost
 from reprolib.policies.trajectories import (dataset_policy, generate_lqr_dataset, generate_nn_dataset,
                                             is_asymptotically_stable, load_dataset, long_run_stable, run_seeds,
@@ -101,7 +102,7 @@ def test_load_rejects_off_schema_files(tmp_path, nn_ds):
     with pytest.raises(ValueError, match=r"missing\.npz: missing key\(s\) actions"):
         load_dataset(missing)
     dtype = _write_raw(tmp_path / "dtype.npz", nn_ds, cost=nn_ds["cost"].astype(np.float32))
-    with pytest.raises(ValueError, match="cost must be a float64 array, got float32"):
+    with pytest.raises(ValueError, match="cost has dtype float32, expected float64"):
         load_dataset(dtype)
     policy = _write_raw(tmp_path / "policy.npz", nn_ds, policy="pid")
     with pytest.raises(ValueError, match="policy 'pid' not one of nn, lqr"):

@@ -26,10 +26,8 @@ from tqdm.auto import tqdm
 from ..analysis.prediction_metrics import (
     bootstrap_ci, fit_minmax, per_step_mse, per_trajectory_errors, percentile_band, zeros_baseline,
 )
-from ..models import (
-    OneStepConfig, TrajectoryConfig, predict, predict_ensemble, rollout_closed_loop, rollout_open_loop,
-    train_one_step, train_trajectory,
-)
+from ..models.one_step import OneStepConfig, rollout_closed_loop, rollout_open_loop, train_one_step
+from ..models.trajectory import TrajectoryConfig, predict, predict_ensemble, train_trajectory
 from ..pipeline.params import notebook_params
 from ..policies.trajectories import dataset_policy
 from .r1_cartpole_trajectories import CLASSES, class_depth, load_split

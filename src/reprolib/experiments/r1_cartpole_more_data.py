@@ -16,12 +16,11 @@ from pydantic import Field, NonNegativeInt, PositiveInt
 from typing import Annotated
 
 from ..analysis.prediction_metrics import fit_minmax
-from ..models import TrajectoryConfig
+from ..models.trajectory import TrajectoryConfig
 from ..pipeline.artifacts import TABLES
 from ..pipeline.params import notebook_params
-from ..policies.trajectories import save_dataset
 from .r1_cartpole_models import n_params_of, summary, train_and_evaluate
-from .r1_cartpole_trajectories import SPLITS, class_depth, dataset_row, generate, load_split
+from .r1_cartpole_trajectories import SPLITS, class_depth, dataset_row, generate
 
 DATA_DIR = "data/r1/trajectories_more"
 NN_CLASSES = ("nn_d0", "nn_d1", "nn_d3", "nn_d5")

@@ -31,9 +31,10 @@ import numpy as np
 import pandas as pd
 from pydantic import Field, NonNegativeInt, PositiveInt
 
-from ..lane import (STATE_NAMES, LaneScenario, Track, delta_ranges, deltas, downsample_majority, load_run,
-                    minmax_scale, position_ranges, real_time_factor, save_run, scenario_from_dataset,
-                    simulate, split_by_scenario)
+from ..lane.simulator import LaneScenario, real_time_factor, simulate
+from ..lane.track import Track
+from ..lane.dataset import (delta_ranges, deltas, downsample_majority, load_run, minmax_scale,
+                            position_ranges, save_run, scenario_from_dataset, split_by_scenario)
 from ..pipeline.artifacts import atomic_path
 from ..pipeline.params import notebook_params
 from ..pipeline.provenance import PROJECT_ROOT

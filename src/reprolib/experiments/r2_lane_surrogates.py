@@ -65,12 +65,14 @@ import torch
 from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, field_validator
 from tqdm.auto import tqdm
 
-from ..lane import LaneScenario, Track, load_run, scenario_from_dataset, simulate
+from ..lane.simulator import LaneScenario, simulate
+from ..lane.track import Track
+from ..lane.dataset import load_run, scenario_from_dataset
 from ..lane.rollout import ade, closed_loop, fde, heading_error, lane_accuracy, open_loop, reference, time_closed_loop
 from ..lane.surrogates import SURROGATES, Surrogate, make_surrogate
 from ..lane.training import TrainingRecord, train_surrogate
 from ..lane.windows import Scaler, Windows, make_windows, run_poses
-from ..models.one_step import seeded_torch
+from ..common.torch_training import seeded_torch
 from ..pipeline.artifacts import atomic_path
 from ..pipeline.params import notebook_params
 from .r2_lane_dataset import DATA_DIR, PREPROCESSING, SPLITS, draw_track, scenario_file

@@ -16,7 +16,8 @@ import pandas as pd
 from pydantic import PositiveFloat, PositiveInt, NonNegativeInt
 
 from ..envs import car as car_module
-from ..envs import make, mariner
+from ..envs import mariner
+from ..envs.registry import make
 from ..envs import path_following as pf
 from ..pipeline.params import notebook_params
 from ..rl import a3c

@@ -58,7 +58,7 @@ import enum
 
 import numpy as np
 
-from .track import Track, wrap_angle
+from .track import Track
 
 CONTROL_DT = 0.032                 # s, R2's sampling step (Table 2.2 deltas are per 32 ms)
 TOP_SPEED = 0.0127 / CONTROL_DT    # m/s = 0.397: R2 Table 2.2's largest |delta_x| per step

@@ -39,7 +39,7 @@ from typing import Iterable, Mapping
 import numpy as np
 import pandas as pd
 
-from reprolib.pipeline.artifacts import write_npz
+from reprolib.pipeline.npz import STR, check_schema, read_npz, write_npz
 
 from .behaviour import FLOAT_FIELDS, BehaviourParams
 from .track import Track, wrap_angle
@@ -48,7 +48,6 @@ FORMAT = "reprolib.lane/1"
 STEP_KEYS_FLOAT = ("x", "y", "theta", "speed")
 STEP_KEYS_INT = ("state", "lane", "target_lane")
 PARAM_KEYS = tuple(f"param_{name}" for name in FLOAT_FIELDS) + ("param_home_lane",)
-STR = "str"                       # schema dtype of text arrays (any NumPy unicode dtype)
 TRACK_FIELDS = ("half_length", "radius", "n_lanes", "lane_width", "cx", "cy")
 
 
@@ -104,17 +103,7 @@ def _check(arrays: Mapping, path) -> None:
     if arrays["t"].ndim != 1 or arrays["x"].ndim != 2:
         bad(f"t must be 1-D and x 2-D, got shapes {arrays['t'].shape}, {arrays['x'].shape}")
     T, N, S = len(arrays["t"]), arrays["x"].shape[1], arrays["state_names"].size
-    schema = _schema(T, N, S)
-    missing = [k for k in schema if k not in arrays]
-    if missing:
-        bad(f"missing key(s) {', '.join(missing)}")
-    for key, (dtype, shape) in schema.items():
-        a = arrays[key]
-        ok = a.dtype.kind == "U" if dtype == STR else a.dtype == np.dtype(dtype)
-        if not ok:
-            bad(f"{key} has dtype {a.dtype}, expected {dtype if dtype == STR else np.dtype(dtype)}")
-        if a.shape != shape:
-            bad(f"{key} has shape {a.shape}, expected {shape} (T={T} steps, N={N} robots, S={S} states)")
+    check_schema(arrays, _schema(T, N, S), f"{path} (T={T} steps, N={N} robots, S={S} states)", allow_extra=True)
     for key in ("t",) + STEP_KEYS_FLOAT + ("start_s", "track", "control_dt"):
         if not np.all(np.isfinite(arrays[key])):
             bad(f"{key} has non-finite values")
@@ -134,13 +123,7 @@ def load_run(path: Path | str) -> dict:
     """Read and check a file written by :func:`save_run`; returns ``{key: array}`` (scalars as 0-d
     arrays), with ``state_names`` as a list of str and ``path``."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
-    except FileNotFoundError:
-        raise
-    except Exception as e:                       # truncated / corrupt zip, bad member, pickled object ...
-        raise ValueError(f"{path}: not a readable .npz file ({type(e).__name__}: {e})") from e
+    arrays = read_npz(path)
     _check(arrays, path)
     arrays["state_names"] = [str(s) for s in arrays["state_names"]]
     arrays["path"] = str(path)

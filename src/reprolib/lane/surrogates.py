@@ -233,6 +233,6 @@ def make_surrogate(name: str, n_past: int, n_future: int, n_robots: int, *, scal
     (torch's global RNG is left as it was); ``kwargs`` go to the class (hidden sizes, GNN ``radius``)."""
     if name not in _CLASSES:
         raise ValueError(f"unknown surrogate {name!r}; allowed: {', '.join(SURROGATES)}")
-    from reprolib.models.one_step import seeded_torch
+    from reprolib.common.torch_training import seeded_torch
     with seeded_torch(seed, None):
         return _CLASSES[name](n_past, n_future, n_robots, scaler=scaler, **kwargs)

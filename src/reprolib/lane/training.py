@@ -28,7 +28,7 @@ threads (default 1; the global RNG and thread count are restored), so the same i
 trained weights on one machine and torch build.
 
 Divergence: a non-finite minibatch loss (or weight at the end) raises
-:class:`reprolib.models.TrainingDiverged` naming the epoch and step.
+:class:`reprolib.common.torch_training.TrainingDiverged` naming the epoch and step.
 """
 from __future__ import annotations
 
@@ -39,8 +39,7 @@ import time
 import numpy as np
 import torch
 
-from reprolib.models import TrainingDiverged
-from reprolib.models.one_step import seeded_torch
+from reprolib.common.torch_training import check_finite_loss, check_finite_weights, seeded_torch
 
 from .surrogates import Surrogate
 from .windows import Windows, pose_features, shift_history
@@ -163,9 +162,7 @@ def train_surrogate(model: Surrogate, train_windows: Windows, val_windows: Windo
                     past, target = _perturb(past, target, noise_std, gen)
                 loss = _loss(model, past, target, rollout_steps)
                 value = loss.item()
-                if not math.isfinite(value):
-                    raise TrainingDiverged(f"{type(model).__name__}: training loss is {value} at epoch {epoch}, "
-                                           f"step {step} (lr={lr}); lower the learning rate or check the data")
+                check_finite_loss(value, type(model).__name__, epoch, step, lr)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
@@ -178,10 +175,7 @@ def train_surrogate(model: Surrogate, train_windows: Windows, val_windows: Windo
             if progress:
                 epoch_iter.set_postfix(loss=f"{train_loss[-1]:.3g}",
                                        **({"val": f"{val_loss[-1]:.3g}"} if val_loss else {}))
-    for name, p in model.named_parameters():
-        if not torch.isfinite(p).all():
-            raise TrainingDiverged(f"{type(model).__name__}: weight {name} is non-finite after epoch {epochs - 1} "
-                                   f"(lr={lr})")
+    check_finite_weights(model, type(model).__name__, epochs - 1, lr)
     model.eval()
     return TrainingRecord(train_loss=tuple(train_loss), val_loss=tuple(val_loss), seconds=time.perf_counter() - t0,
                           steps=steps, seed=int(seed), noise_std=float(noise_std), rollout_steps=int(rollout_steps))

@@ -27,7 +27,6 @@ overflows, inf/NaN is kept in the returned states (float32 weights overflow near
 """
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 from typing import Callable, Protocol
 
@@ -35,14 +34,11 @@ import numpy as np
 import torch
 from torch import nn
 
+from ..common.torch_training import TrainingDiverged, check_finite_loss, check_finite_weights, seeded_torch  # noqa: F401
 from .normalize import Standardizer
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "silu": nn.SiLU}
 STATE_DIM = 4
-
-
-class TrainingDiverged(RuntimeError):
-    """The training loss (or a weight) became inf/NaN."""
 
 
 def check_dataset(dataset: dict, need: tuple[str, ...]) -> dict:
@@ -97,20 +93,6 @@ class MLP(nn.Module):
         return self.layers(x)
 
 
-@contextlib.contextmanager
-def seeded_torch(seed: int, num_threads: int | None):
-    """Scope: torch's global RNG seeded with ``seed`` (restored on exit) and ``num_threads`` threads."""
-    old_threads = torch.get_num_threads()
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        if num_threads is not None:
-            torch.set_num_threads(num_threads)
-        try:
-            yield
-        finally:
-            torch.set_num_threads(old_threads)
-
-
 def check_training_config(config) -> None:
     """Shared checks of the optimiser fields of a model config."""
     if not config.lr > 0:
@@ -139,18 +121,13 @@ def fit_regression(net: nn.Module, X: torch.Tensor, Y: torch.Tensor, config, gen
             idx = perm[start:start + config.batch_size]
             loss = torch.mean((net(X[idx]) - Y[idx]) ** 2)
             value = loss.item()
-            if not np.isfinite(value):
-                raise TrainingDiverged(f"{label}: training loss is {value} at epoch {epoch}, step {step} "
-                                       f"(lr={config.lr}); lower the learning rate or check the data")
+            check_finite_loss(value, label, epoch, step, config.lr)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
             total += value * idx.numel()
         losses.append(total / n)
-    for name, p in net.named_parameters():
-        if not torch.isfinite(p).all():
-            raise TrainingDiverged(f"{label}: weight {name} is non-finite after epoch {config.epochs - 1} "
-                                   f"(lr={config.lr})")
+    check_finite_weights(net, label, config.epochs - 1, config.lr)
     net.eval()
     return losses
 

@@ -1,9 +1,6 @@
-"""The pipeline's own plumbing: parameter validation, artifacts with provenance, claims, report."""
+"""The pipeline's own plumbing: parameter validation, atomic artifacts with provenance (used by every
+stage, so re-exported here), and, in their own modules, claims, the report, stages and benchmarks."""
 from .artifacts import Run, atomic_path, write_json, write_text
-from .claims import evaluate_claims, load_registry
 from .params import ParameterError, notebook_params, validate_params
 
-__all__ = [
-    "Run", "atomic_path", "write_json", "write_text", "evaluate_claims", "load_registry",
-    "ParameterError", "notebook_params", "validate_params",
-]
+__all__ = ["Run", "atomic_path", "write_json", "write_text", "ParameterError", "notebook_params", "validate_params"]

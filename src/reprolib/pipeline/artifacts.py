@@ -5,60 +5,34 @@ A notebook opens one :class:`Run` and writes everything through it::
     run = Run("notebooks/r1/10_cartpole_lqr.ipynb", params, seed=params.seed, root=params.output_root)
     run.table(df, "r1_fig04_poles")          -> reports/tables/r1_fig04_poles.{csv,md}
     run.figure(fig, "r1_fig04a_poles_open_loop", caption=...)  -> reports/figures/....png
-    run.metrics({...})                       -> reports/metrics/r1_10_cartpole_lqr.json
+    run.metrics({...}, headline=[...])       -> reports/metrics/r1_10_cartpole_lqr.json (+ _headline.json)
+    run.timings({...})                       -> reports/metrics/r1_10_cartpole_lqr_timing.json
     run.arrays("r1/cartpole_lqr_rollout", s=...)  -> data/r1/cartpole_lqr_rollout.npz
 
 Every file is written to a temporary name in its folder and renamed into place, so an interrupted
 stage never leaves a half-written artifact. Beside each artifact ``<file>.prov.json`` records the
-notebook, parameters, git commit, seed, wall time and library versions. Tables, metrics and arrays
-hold no timestamps, so the same seed gives byte-identical files.
+notebook, parameters, git commit, seed, wall time and library versions. Result tables, metrics and
+arrays hold no timestamps or wall-clock numbers (those go to timing tables and ``run.timings``), so the
+same seed gives byte-identical files.
 """
 from __future__ import annotations
 
-import contextlib
 import json
 import math
-import os
 import time
-import zipfile
 from pathlib import Path
-from typing import Mapping
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
 
+from .atomic import atomic_path
+from .npz import write_npz
 from .provenance import provenance_record
 
+__all__ = ["Run", "atomic_path", "write_json", "write_npz", "write_text"]
+
 TABLES, FIGURES, METRICS, BENCHMARKS = "reports/tables", "reports/figures", "reports/metrics", "reports/benchmarks"
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path | str):
-    """Yield a temporary path beside ``path``; rename it onto ``path`` only if the block succeeds."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-# np.savez stamps each zip entry with the current time, so saving the same arrays a second later gives
-# other bytes (and DVC sees a changed output). This writer is np.savez's format with a fixed timestamp.
-_ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
-
-
-def write_npz(path: Path | str, arrays: Mapping) -> Path:
-    """Atomically write ``arrays`` as an uncompressed ``.npz`` (``np.load`` reads it; no pickles) whose
-    bytes depend only on the keys, their order and the arrays."""
-    with atomic_path(path) as tmp:
-        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
-            for key, value in arrays.items():
-                with zf.open(zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_EPOCH), "w", force_zip64=True) as f:
-                    np.lib.format.write_array(f, np.asanyarray(value), allow_pickle=False)
-    return Path(path)
 
 
 def write_text(path: Path | str, text: str) -> Path:
@@ -138,9 +112,25 @@ class Run:
             fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None})
         return self.stamp(png, caption=caption)
 
-    def metrics(self, values: dict) -> Path:
-        """Write the stage's headline numbers to ``reports/metrics/<stage>.json`` (``dvc metrics show``)."""
+    def metrics(self, values: dict, headline: Sequence[str]) -> Path:
+        """Write the stage's results to ``reports/metrics/<stage>.json`` and the few numbers a reader wants
+        first (``headline``, keys of ``values``) to ``<stage>_headline.json``, which is what ``dvc metrics
+        show`` prints. Wall-clock numbers go to :meth:`timings` instead, so reruns diff clean."""
+        missing = [k for k in headline if k not in values]
+        if missing or not headline:
+            raise ValueError(f"headline keys {missing or '(none given)'} must be keys of the metrics; "
+                             f"they are: {', '.join(values)}")
+        self.stamp(write_json(self.path(f"{METRICS}/{self.name}_headline.json"), {k: values[k] for k in headline}))
         return self.stamp(write_json(self.path(f"{METRICS}/{self.name}.json"), values))
+
+    def timings(self, values: dict | None = None) -> Path:
+        """Write wall-clock measurements to ``reports/metrics/<stage>_timing.json``, with ``stage_wall_s``
+        (seconds since this Run opened) added. Call it last: it is the stage's measured cost."""
+        values = dict(values or {})
+        if "stage_wall_s" in values:
+            raise ValueError("stage_wall_s is written by Run.timings itself")
+        values["stage_wall_s"] = round(time.perf_counter() - self.started, 3)
+        return self.stamp(write_json(self.path(f"{METRICS}/{self.name}_timing.json"), values))
 
     def arrays(self, name: str, **arrays) -> Path:
         """Write NumPy arrays to ``data/<name>.npz`` (uncompressed, keys as given)."""

@@ -1,8 +1,3 @@
-"""Control policies: LQR (eq. 17-20), neural-network state feedback, and CMA-ES policy search."""
-from .lqr import lqr_action, lqr_gain, sample_lqr_gains
-from .nn import DEPTHS, flatten, forward, layer_sizes, make_policy, n_params, unflatten
-
-__all__ = [
-    "lqr_action", "lqr_gain", "sample_lqr_gains",
-    "DEPTHS", "flatten", "forward", "layer_sizes", "make_policy", "n_params", "unflatten",
-]
+"""Control policies of R1: :mod:`~reprolib.policies.lqr` (eq. 17-20), :mod:`~reprolib.policies.nn`
+(neural-network state feedback), :mod:`~reprolib.policies.cmaes` (policy search) and
+:mod:`~reprolib.policies.trajectories` (datasets). Import from the submodules."""

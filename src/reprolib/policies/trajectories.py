@@ -21,14 +21,13 @@ from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
-import zipfile
 from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
 
 from ..envs.cartpole import CartPoleParams, failed, linearize, rollout, sample_initial_states
-from ..pipeline.artifacts import atomic_path
+from ..pipeline.npz import check_schema, read_npz, write_npz
 from .cmaes import S0_SCALE, search_policies, trajectory_cost
 from .lqr import lqr_gain, sample_lqr_gains
 from .nn import DEPTHS, make_policy, n_params
@@ -215,16 +214,8 @@ def validate_dataset(ds: dict, source: str = "dataset") -> None:
     if ds["depth"] not in allowed_depths:
         raise ValueError(f"{source}: depth {ds['depth']} not allowed for policy {policy!r}; "
                          f"allowed: {', '.join(map(str, allowed_depths))}")
-    for key in ARRAY_KEYS:
-        value = ds[key]
-        if not isinstance(value, np.ndarray) or value.dtype != np.float64:
-            raise ValueError(f"{source}: {key} must be a float64 array, got "
-                             f"{getattr(value, 'dtype', type(value).__name__)}")
-    for key, shape in _expected_shapes(ds).items():
-        got = ds[key].shape
-        if len(got) != len(shape) or any(s is not None and g != s for g, s in zip(got, shape)):
-            want = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
-            raise ValueError(f"{source}: {key} has shape {got}, expected {want}")
+    check_schema({k: ds[k] for k in ARRAY_KEYS}, {k: (np.float64, shape) for k, shape in _expected_shapes(ds).items()},
+                 source)
     if not np.array_equal(ds["states"][:, 0], ds["initial_states"]):
         raise ValueError(f"{source}: states[:, 0] differs from initial_states")
 
@@ -235,22 +226,14 @@ def save_dataset(path: Path | str, ds: dict) -> Path:
     if path.suffix != ".npz":
         raise ValueError(f"{path}: dataset files must end in .npz")
     validate_dataset(ds, str(path))
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as f:
-            np.savez(f, **{k: np.asarray(ds[k]) for k in ARRAY_KEYS + META_KEYS})
+    write_npz(path, {k: np.asarray(ds[k]) for k in ARRAY_KEYS + META_KEYS})
     return path
 
 
 def load_dataset(path: Path | str) -> dict:
     """Read a dataset written by :func:`save_dataset`; ValueError naming the file if unreadable or off-schema."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            raw = {k: npz[k] for k in npz.files}
-    except FileNotFoundError:
-        raise
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as exc:
-        raise ValueError(f"{path}: not a readable .npz dataset (truncated or corrupt?): {exc}") from exc
+    raw = read_npz(path)
     ds = dict(raw)
     for key in META_KEYS:
         if key in ds:

@@ -120,7 +120,7 @@ import torch.multiprocessing as mp
 from torch import nn
 from torch.nn import functional as F
 
-import reprolib.envs  # noqa: F401  (registers the reports' envs)
+import reprolib.envs.registry  # noqa: F401  (registers the reports' envs)
 from reprolib.pipeline.artifacts import atomic_path
 from . import toy  # noqa: F401  (registers the test env)
 

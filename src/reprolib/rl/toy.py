@@ -3,7 +3,7 @@
 ``reprolib/Tracking1D-v0`` (registered here, not in :mod:`reprolib.envs`, so the reports' env list stays
 the reports' own). A3C starts its workers with the ``spawn`` method, so every env a worker builds must be
 importable by id from a fresh interpreter: that is why this env lives in the package and not in a test
-file. Importing :mod:`reprolib.rl` registers it.
+file. Importing this module (as :mod:`reprolib.rl.a3c` does) registers it.
 
 - State: a target ``g ~ U(-start_range, start_range)`` drawn at reset and a position ``x`` starting at 0.
 - Observation: ``[g - x]`` (float64, shape (1,)).
