@@ -11,7 +11,7 @@ export OMP_NUM_THREADS ?= 1
 export MPLBACKEND := Agg
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: setup repro repro-quick test test-fast benchmarks strip clean-quick
+.PHONY: setup repro repro-quick test test-fast benchmarks strip stages
 
 setup: $(STAMP)
 
@@ -23,7 +23,9 @@ $(STAMP): requirements.lock pyproject.toml
 	touch $(STAMP)
 
 ## Rebuild every table, figure, benchmark and the report page (paper-scale parameters of params.yaml).
+## With a DVC remote configured (README), first fetch what others computed; missing objects are skipped.
 repro: $(STAMP)
+	@if [ -n "$$(dvc remote list)" ]; then dvc pull --allow-missing || echo "dvc pull failed: computing locally"; fi
 	dvc repro
 
 ## The whole pipeline with small budgets (params-quick.yaml) as a temporary DVC experiment;
@@ -36,7 +38,7 @@ test: $(STAMP)
 	$(PY) -m pytest
 
 test-fast: $(STAMP)
-	$(PY) -m pytest -m "not notebook"
+	$(PY) -m pytest -m "not notebook and not pipeline"
 
 benchmarks: $(STAMP)
 	dvc repro benchmarks
@@ -44,3 +46,7 @@ benchmarks: $(STAMP)
 ## Strip outputs from every notebook before committing.
 strip: $(STAMP)
 	nbstripout --keep-id notebooks/*/*.ipynb
+
+## Regenerate dvc.yaml from the stage table (src/reprolib/pipeline/stages.py).
+stages: $(STAMP)
+	$(PY) -m reprolib.pipeline.stages

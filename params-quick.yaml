@@ -1,5 +1,6 @@
 # Quick profile: the same stages with small budgets (`make repro-quick`, a temporary DVC experiment).
-# Only values that differ from params.yaml are listed.
+# Only values that differ from params.yaml are listed. A3C runs use one worker here, so the quick
+# profile is deterministic end to end (several asynchronous workers are not; the tests cover them).
 r1_10_cartpole_lqr:
   n_rollouts: 20
 
@@ -37,8 +38,8 @@ r2_20_lane_surrogates:
   n_seeds: 1
   epochs: 2
   train_stride: 1
-  cv_n_past: "1,4"
-  cv_n_future: "1,3"
+  cv_n_past: [1, 4]
+  cv_n_future: [1, 3]
   cv_epochs: 2
   cv_steps: 30
   closed_loop_steps: 60
@@ -52,27 +53,32 @@ r3_10_vehicles:
   cost_steps: 200
 
 r3_20_car_from_scratch:
+  n_workers: 1
   n_seeds: 1
   episodes_straight: 12
   episodes_curved: 12
   snapshot_every: 6
 
 r3_30_ship_from_scratch:
+  n_workers: 1
   n_seeds: 1
   episodes: 12
   snapshot_every: 6
 
 r3_40_transfer_and_timing:
+  n_workers: 1
   n_seeds: 1
   episodes: 12
   snapshot_every: 6
   timing_episodes: 4
 
 r3_50_steering_penalty:
+  n_workers: 1
   episodes_car: 12
   episodes_ship: 12
   snapshot_every: 6
 
 r3_60_a3c_stability:
+  n_workers: 1
   n_seeds: 1
   episodes: 12

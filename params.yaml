@@ -1,5 +1,6 @@
-# Paper-scale parameters of every DVC stage (`dvc repro`). Each stage passes its section to its
-# notebook with papermill -p; `dvc params diff` tracks them. The quick profile is params-quick.yaml.
+# Paper-scale parameters of every DVC stage (`dvc repro`). Each notebook stage passes its section to its
+# notebook through papermill as YAML values (reprolib.pipeline.run_notebook); `dvc params diff` tracks
+# them. The quick profile is params-quick.yaml.
 r1_10_cartpole_lqr:
   seed: 0
   n_rollouts: 1000
@@ -65,8 +66,8 @@ r2_20_lane_surrogates:
   batch_size: 64
   lr: 0.001
   train_stride: 8           # windows every 8th step (0.26 s): 5.1k training scenes, R2's 3712-scene scale
-  cv_n_past: "1,2,4,8"      # R2 sweeps n = 1..10; a coarser grid (comma-separated: DVC cannot interpolate lists)
-  cv_n_future: "1,3,5"      # R2 sweeps m = 1..5
+  cv_n_past: [1, 2, 4, 8]   # R2 sweeps n = 1..10; a coarser grid
+  cv_n_future: [1, 3, 5]    # R2 sweeps m = 1..5
   cv_folds: 2               # scenario-level folds over the 14 train + val scenarios
   cv_epochs: 10
   cv_model: mlp

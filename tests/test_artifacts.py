@@ -35,20 +35,35 @@ def test_run_writes_named_artifacts_with_provenance(tmp_path):
     fig, ax = plt.subplots()
     ax.plot([0, 1])
     run.figure(fig, "r1_fig99_test", caption="a figure")
-    run.metrics({"x": 1.5, "diverged": float("inf")})
+    run.metrics({"x": 1.5, "diverged": float("inf")}, headline=["x"])
+    run.timings({"train_s": 0.25})
     run.arrays("r1/test", states=np.zeros((2, 3)))
     assert (tmp_path / "reports/tables/r1_test_table.csv").read_text() == "a\n1\n2.5\n"
     assert (tmp_path / "reports/tables/r1_test_table.md").exists()
     assert (tmp_path / "reports/figures/r1_fig99_test.png").read_bytes()[:4] == b"\x89PNG"
     metrics = json.loads((tmp_path / "reports/metrics/r1_10_cartpole_lqr.json").read_text())
     assert metrics == {"x": 1.5, "diverged": "inf"}
+    assert json.loads((tmp_path / "reports/metrics/r1_10_cartpole_lqr_headline.json").read_text()) == {"x": 1.5}
+    timing = json.loads((tmp_path / "reports/metrics/r1_10_cartpole_lqr_timing.json").read_text())
+    assert timing["train_s"] == 0.25 and timing["stage_wall_s"] >= 0
     assert np.load(tmp_path / "data/r1/test.npz")["states"].shape == (2, 3)
     prov = json.loads((tmp_path / "reports/tables/r1_test_table.csv.prov.json").read_text())
     assert prov["notebook"] == "notebooks/r1/10_cartpole_lqr.ipynb" and prov["seed"] == 7
     assert prov["parameters"] == {"seed": 7} and prov["caption"] == "cap"
     assert {"commit", "dirty"} <= set(prov["git"]) and prov["libraries"]["numpy"] == np.__version__
     assert prov["wall_time_s"] >= 0
-    assert len(run.written) == 4
+    assert len(run.written) == 6
+
+
+def test_metrics_need_headline_keys_that_exist(tmp_path):
+    run = Run("notebooks/r1/10_cartpole_lqr.ipynb", {}, seed=0, root=tmp_path)
+    with pytest.raises(ValueError, match=r"headline keys \['y'\] must be keys of the metrics; they are: x"):
+        run.metrics({"x": 1.0}, headline=["y"])
+    with pytest.raises(ValueError, match="none given"):
+        run.metrics({"x": 1.0}, headline=[])
+    with pytest.raises(ValueError, match="stage_wall_s is written by Run.timings"):
+        run.timings({"stage_wall_s": 3.0})
+    assert not (tmp_path / "reports").exists()
 
 
 def test_json_writer_keeps_non_finite_values_as_strings(tmp_path):

@@ -1,5 +1,5 @@
-"""Notebooks: committed stripped, parameters cell first, a DVC stage each, and they run under
-papermill with their quick defaults (in DVC stage order, into a temporary output root)."""
+"""Notebooks: committed stripped, parameters cell first, one DVC stage each passing its params.yaml
+section. (Every notebook runs with quick parameters through DVC in tests/test_quick_pipeline.py.)"""
 import ast
 import json
 from pathlib import Path
@@ -9,16 +9,12 @@ import papermill as pm
 import pytest
 import yaml
 
+from reprolib.pipeline.stages import stage_of_notebook
+
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "notebooks").glob("*/*.ipynb"))
-STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
-
-
-def stage_of(notebook: str) -> tuple[str, dict]:
-    matches = [(name, s) for name, s in STAGES.items() if f"papermill {notebook} " in s["cmd"]]
-    assert len(matches) == 1, f"{notebook} needs exactly one DVC stage running it with papermill"
-    return matches[0]
+QUICK = yaml.safe_load((ROOT / "params-quick.yaml").read_text())
 
 
 def parameter_names(notebook: str) -> set[str]:
@@ -42,42 +38,13 @@ def test_notebook_is_committed_stripped_with_python3_kernel(notebook):
 
 
 @pytest.mark.parametrize("notebook", NOTEBOOKS)
-def test_stage_passes_params_yaml_values_the_notebook_declares(notebook):
-    name, stage = stage_of(notebook)
+def test_each_notebook_has_one_stage_whose_params_it_declares(notebook):
+    stage = stage_of_notebook(notebook)
     declared = parameter_names(notebook)
-    assert "output_root" in declared and "-p output_root ." in stage["cmd"]
-    assert stage["params"] == [name], "the stage tracks its own params.yaml section"
-    for key in PARAMS[name]:
-        assert key in declared, f"params.yaml {name}.{key} is not a parameter of {notebook}"
-        passed = (f"-p {key} ${{{name}.{key}}}", f'-y "{key}: ${{{name}.{key}}}"')  # -y: YAML, for booleans
-        assert any(p in stage["cmd"] for p in passed), f"stage {name} does not pass {key}"
-    assert notebook in stage["deps"]
-    assert not any("reports/executed" in d for s in STAGES.values() for d in s.get("deps", [])), \
-        "no stage may depend on an executed notebook"
-
-
-@pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
-    """Every notebook with its quick defaults, in dvc.yaml order, sharing one output root."""
-    out = tmp_path_factory.mktemp("quick")
-    (out / "executed").mkdir()
-    for notebook in [nb for name in STAGES for nb in NOTEBOOKS if f"papermill {nb} " in STAGES[name]["cmd"]]:
-        pm.execute_notebook(str(ROOT / notebook), str(out / "executed" / Path(notebook).name),
-                            parameters={"output_root": str(out)}, kernel_name="python3", cwd=str(ROOT),
-                            progress_bar=False)
-    return out
-
-
-@pytest.mark.notebook
-@pytest.mark.parametrize("notebook", NOTEBOOKS)
-def test_notebook_runs_with_quick_parameters_and_writes_its_outs(notebook, quick_run):
-    _, stage = stage_of(notebook)
-    outs = [next(iter(o)) if isinstance(o, dict) else o for o in stage["outs"] + stage.get("metrics", [])]
-    missing = [o for o in outs if not (quick_run / o).exists()]
-    assert not missing, f"{notebook} did not write {missing}"
-    for o in outs:
-        if o.endswith(".csv"):
-            assert (quick_run / (o + ".prov.json")).exists(), f"{o} has no provenance"
+    assert "output_root" in declared
+    for profile in (PARAMS, QUICK):
+        unknown = [k for k in profile.get(stage.name, {}) if k not in declared]
+        assert not unknown, f"params {stage.name}.{unknown} are not parameters of {notebook}"
 
 
 @pytest.mark.notebook

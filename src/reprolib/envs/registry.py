@@ -1,25 +1,30 @@
-"""The reports' environments registered with gymnasium under ``reprolib/`` (on import of this module).
+"""gymnasium registration of the reports' environments under ``reprolib/``.
 
-Kept out of ``reprolib.envs.__init__`` so that importing one env module (e.g. the cartpole of R1) does
-not make a stage depend on the others (the PyBullet car of R3): only code that makes envs by id
-imports this registry.
+Each env module registers its own env when imported (as gymnasium's own envs sit next to their
+registration), so importing the cartpole of R1 registers nothing of R3 and a stage depends only on
+the env modules it imports. :func:`make` is ``gymnasium.make`` restricted to registered reprolib ids.
 """
 import gymnasium as gym
 
-ENV_IDS = {
-    "reprolib/CartPole-v0": "reprolib.envs.cartpole:CartPoleEnv",
-    "reprolib/MarinerPath-v0": "reprolib.envs.path_following:MarinerPathEnv",
-    "reprolib/CarPath-v0": "reprolib.envs.car:CarPathEnv",
-}
-EPISODE_STEPS = {"reprolib/CartPole-v0": 250, "reprolib/MarinerPath-v0": 300, "reprolib/CarPath-v0": 300}
+PREFIX = "reprolib/"
 
-for _env_id, _entry_point in ENV_IDS.items():
-    if _env_id not in gym.registry:
-        gym.register(id=_env_id, entry_point=_entry_point, max_episode_steps=EPISODE_STEPS[_env_id])
+
+def register(env_id: str, entry_point: str, max_episode_steps: int) -> None:
+    """Register ``env_id`` once (re-importing a module is a no-op)."""
+    if not env_id.startswith(PREFIX):
+        raise ValueError(f"reprolib env ids start with {PREFIX!r}, got {env_id!r}")
+    if env_id not in gym.registry:
+        gym.register(id=env_id, entry_point=entry_point, max_episode_steps=max_episode_steps)
+
+
+def registered() -> list[str]:
+    """The reprolib env ids registered so far (by the env modules imported)."""
+    return sorted(k for k in gym.registry if k.startswith(PREFIX))
 
 
 def make(env_id: str, **kwargs) -> gym.Env:
-    """``gymnasium.make`` restricted to reprolib's envs, with the allowed ids in the error."""
-    if env_id not in ENV_IDS:
-        raise ValueError(f"unknown env {env_id!r}; allowed: {', '.join(ENV_IDS)}")
+    """``gymnasium.make`` of a registered reprolib env, with the registered ids in the error."""
+    if env_id not in registered():
+        raise ValueError(f"unknown env {env_id!r}; registered reprolib envs: {', '.join(registered())} "
+                         f"(an env registers when its module, e.g. reprolib.envs.cartpole, is imported)")
     return gym.make(env_id, **kwargs)
