@@ -11,7 +11,7 @@ export OMP_NUM_THREADS ?= 1
 export MPLBACKEND := Agg
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: setup repro repro-quick test test-fast benchmarks strip stages
+.PHONY: setup repro repro-quick test test-fast benchmarks strip stages plots
 
 setup: $(STAMP)
 
@@ -50,3 +50,7 @@ strip: $(STAMP)
 ## Regenerate dvc.yaml from the stage table (src/reprolib/pipeline/stages.py).
 stages: $(STAMP)
 	$(PY) -m reprolib.pipeline.stages
+
+## `dvc plots show` as an HTML page that renders offline (dvc_plots/index.html).
+plots: $(STAMP)
+	$(PY) -m reprolib.pipeline.plots show

@@ -688,10 +688,12 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/claims.py
+    - src/reprolib/pipeline/deps.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
+    - src/reprolib/pipeline/stages.py
     - data/paper_values
     - data/claims/registry.csv
     - reports/tables/r1_fig04_poles_zeros.csv

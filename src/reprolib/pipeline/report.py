@@ -17,6 +17,7 @@ import yaml
 from .artifacts import BENCHMARKS, FIGURES, METRICS, TABLES, atomic_path, write_json, write_text
 from .claims import VERDICTS, evaluate_claims, load_registry
 from .paper_values import paper_beside_ours
+from .stages import STAGES
 
 REPORTS = {
     "r1": "R1: trajectory-based dynamics models with high-dimensional policies (cartpole, reacher)",
@@ -57,6 +58,17 @@ def _short(value) -> str:
 
 def _md(df: pd.DataFrame) -> str:
     return df.to_markdown(index=False, disable_numparse=True) if len(df) else "_(empty)_"
+
+
+def stage_costs(root: Path | str = ".") -> pd.DataFrame:
+    """One row per stage of the stage table: its last run's wall time (min) and whether it is timed."""
+    rows = []
+    for s in STAGES:
+        timing = Path(root) / METRICS / f"{s.name}_timing.json"
+        wall = json.loads(timing.read_text()).get("stage_wall_s") if s.notebook and timing.exists() else None
+        rows.append({"stage": s.name, "minutes": "-" if wall is None else f"{wall / 60:.1f}",
+                     "timed": "yes" if s.timed else ""})
+    return pd.DataFrame(rows)
 
 
 def build_report(root: Path | str = ".") -> str:
@@ -108,6 +120,9 @@ def build_report(root: Path | str = ".") -> str:
         out.append(_md(pd.DataFrame(rows).reindex(columns=cols)))
     else:
         out.append("_No benchmark has run yet._")
+    out += ["", "## Stage costs", "", _md(stage_costs(root)), "",
+            "Measured `stage_wall_s` of each stage's last run (`reports/metrics/<stage>_timing.json`). Stages "
+            "marked timed measure wall clock and need an otherwise idle machine."]
     text = "\n".join(out).rstrip() + "\n"
     write_text(root / "reports/README.md", text)
     return text
