@@ -844,3 +844,18 @@ stages:
     - reports/claims.csv: {cache: false}
     metrics:
     - reports/metrics/report.json: {cache: false}
+plots:
+- r2_error_growth:
+    x: t_s
+    y:
+      reports/tables/r2_error_growth.csv:
+      - mlp_ade_m
+      - cnn_ade_m
+      - lstm_ade_m
+      - gcn_ade_m
+      - gat_ade_m
+      - constant_velocity_ade_m
+    title: 'R2: closed-loop error growth'
+    x_label: closed-loop time (s)
+    y_label: ADE (m)
+    template: linear

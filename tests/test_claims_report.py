@@ -34,6 +34,16 @@ def test_verdicts_are_computed_from_rules(metrics_dir):
     assert set(out.verdict) <= set(VERDICTS)
 
 
+def test_rules_read_the_stage_timing_file_too_and_names_must_not_clash(metrics_dir):
+    (metrics_dir / "stage_timing.json").write_text(json.dumps({"train_s": 40.0, "stage_wall_s": 9.0}))
+    reg = registry([dict(id="T", metric="train_s", results="stage", rule="train_s / n < 20 and mse < 1")])
+    out = evaluate_claims(reg, metrics_dir).set_index("id")
+    assert out.loc["T", "verdict"] == "reproduced" and out.loc["T", "our_value"] == 40.0
+    (metrics_dir / "stage_timing.json").write_text(json.dumps({"mse": 0.1}))
+    with pytest.raises(ClaimError, match=r"stage.json and stage_timing.json both define \['mse'\]"):
+        evaluate_claims(reg, metrics_dir)
+
+
 def test_bad_rules_and_missing_metrics_fail_clearly(metrics_dir):
     with pytest.raises(ClaimError, match="metric 'rmse' not in"):
         evaluate_claims(registry([dict(id="X", metric="rmse", results="stage", rule="rmse < 1")]), metrics_dir)

@@ -188,15 +188,16 @@ def test_dataset_schema_rejects_bad_files(tmp_path, small_run):
         np.savez(path, **arrays)
         return path
 
-    with pytest.raises(ValueError, match=r"wrong_shape.npz: y has shape \(25, 2\), expected \(25, 3\)"):
+    with pytest.raises(ValueError, match=r"wrong_shape.npz \(T=25 steps, N=3 robots, S=5 states\): "
+                                         r"y has shape \(25, 2\), expected \(25, 3\)"):
         load_run(write("wrong_shape.npz", y=run["y"][:, :2]))
-    with pytest.raises(ValueError, match="wrong_dtype.npz: state has dtype float64, expected int8"):
+    with pytest.raises(ValueError, match=r"wrong_dtype.npz \(.*\): state has dtype float64, expected int8"):
         load_run(write("wrong_dtype.npz", state=run["state"].astype(float)))
-    with pytest.raises(ValueError, match="missing.npz: missing key"):
+    with pytest.raises(ValueError, match=r"missing.npz \(.*\): missing key"):
         load_run(write("missing.npz", theta=None))
     with pytest.raises(ValueError, match="state codes must be in 0..4"):
         load_run(write("codes.npz", state=np.full_like(run["state"], 9)))
-    with pytest.raises(ValueError, match="bad_run.npz: x has shape"):
+    with pytest.raises(ValueError, match=r"bad_run.npz \(.*\): x has shape"):
         save_run(tmp_path / "bad_run.npz", {**run, "x": run["x"][:-1]}, sc)
     assert not (tmp_path / "bad_run.npz").exists()
 

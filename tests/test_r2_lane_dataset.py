@@ -73,6 +73,18 @@ def test_same_seed_gives_identical_files_another_seed_does_not(tiny):
     assert (sa["real_time_factor"] > 0).all() and list(sa["sim_time_s"]) == pytest.approx([30 * 0.032] * 3)
 
 
+def test_wall_clock_columns_and_metrics_stay_out_of_the_results(tiny):
+    (_, sa), (_, sb) = tiny["a"], tiny["b"]
+    (ra, ta), (rb, _) = (experiment.split_timing(s, ["scenario"]) for s in (sa, sb))
+    pd.testing.assert_frame_equal(ra, rb)
+    assert list(ta.columns) == ["scenario", "wall_time_s", "setup_s", "real_time_factor"]
+    assert list(ra.columns) == ["scenario", "file", "seed", "split", "n_steps", "n_robots", "sim_time_s", "n_lane_changes"]
+    timings, m = experiment.timing_metrics(sa), tiny["result"]["metrics"]
+    assert timings["real_time_factor_min"] > 0 and timings["wall_time_s_total"] > sa["wall_time_s"].sum()
+    assert not set(timings) & set(m) and not [k for k in m if "wall" in k or "real_time" in k]
+    assert set(experiment.HEADLINE) <= set(m) and 3 <= len(experiment.HEADLINE) <= 6
+
+
 def test_a_smaller_rerun_removes_stale_scenario_files(tmp_path):
     for n in (2, 1):
         experiment.generate(experiment.LaneDatasetParams(**dict(TINY, n_scenarios=n, n_steps=3),

@@ -1,5 +1,6 @@
 """R2 lane-surrogate stage: parameters, dataset errors, verdict rule, Table 6.1 layout, timing, determinism."""
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -13,13 +14,12 @@ from reprolib.experiments import r2_lane_surrogates as experiment
 from reprolib.lane.surrogates import SURROGATES, make_surrogate
 from reprolib.lane.windows import Scaler, make_windows
 from reprolib.pipeline import ParameterError, validate_params
-from reprolib.pipeline.report import paper_beside_ours
+from reprolib.pipeline.paper_values import paper_beside_ours
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = dict(seed=3, n_seeds=1, epochs=1, batch_size=8, cv_n_past=[1, 2], cv_n_future=[1], cv_folds=2, cv_epochs=1,
             cv_steps=8, closed_loop_steps=10, closed_loop_starts=2, fix_noise_std=0.005, fix_rollout_steps=2,
             fix_n_seeds=1, timing_steps=4, timing_scenes=3)
-TIME_COLUMNS = ("train_s", "train_s_std")
 
 
 def ns(**overrides):
@@ -44,11 +44,11 @@ def test_bad_parameters_name_the_problem(overrides, message):
     assert message in str(err.value)
 
 
-def test_grids_also_come_as_comma_separated_strings():
-    params = validate_params(experiment.LaneSurrogatesParams, ns(cv_n_past="1,2,4,8", cv_n_future=3))
+def test_grids_are_lists():
+    params = validate_params(experiment.LaneSurrogatesParams, ns(cv_n_past=[1, 2, 4, 8], cv_n_future=[3]))
     assert params.cv_n_past == [1, 2, 4, 8] and params.cv_n_future == [3]
-    with pytest.raises(ParameterError, match="comma-separated string like '1,2,4', got '1;2'"):
-        validate_params(experiment.LaneSurrogatesParams, ns(cv_n_past="1;2"))
+    with pytest.raises(ParameterError, match="parameter 'cv_n_past' = '1,2': Input should be a valid list"):
+        validate_params(experiment.LaneSurrogatesParams, ns(cv_n_past="1,2"))
 
 
 def test_defaults_and_the_profiles_are_valid():
@@ -112,8 +112,9 @@ def tiny(tmp_path_factory):
         cv = experiment.cross_validate(params, data, progress=False)
         cv_sum = experiment.cv_summary(cv)
         study = experiment.train_and_evaluate(params, data, *experiment.chosen_nm(cv_sum), progress=False)
-        summary = experiment.summarise(experiment.per_seed_table(study))
-        out[key] = {"cv": cv, "cv_sum": cv_sum, "study": study, "summary": summary}
+        per_seed = experiment.per_seed_table(study)
+        out[key] = {"cv": cv, "cv_sum": cv_sum, "study": study, "per_seed": per_seed,
+                    "summary": experiment.summarise(per_seed)}
     a = out["a"]
     sim_ref = experiment.simulator_reference(data, params)
     baselines, _ = experiment.baselines_table(data, a["study"], params, sim_ref)
@@ -123,14 +124,27 @@ def tiny(tmp_path_factory):
     times = experiment.timing(models, params.timing_steps, params.timing_scenes, params.seed)
     a.update(sim_ref=sim_ref, baselines=baselines, fix=fix, fix_summary=fix_summary, models=models, times=times,
              table=experiment.table_6_1(a["summary"], times, sim_ref),
-             metrics=experiment.metrics(params, a["summary"], fix_summary, times, a["cv_sum"], baselines, fix["names"], sim_ref))
+             metrics=experiment.metrics(params, a["summary"], fix_summary, a["cv_sum"], baselines, fix["names"], sim_ref),
+             timings=experiment.timing_metrics(a["summary"], times))
     return out
 
 
-def test_same_seed_same_cv_and_metrics_tables(tiny):
-    a, b = tiny["a"], tiny["b"]
-    pd.testing.assert_frame_equal(a["cv"].drop(columns="train_s"), b["cv"].drop(columns="train_s"))
-    pd.testing.assert_frame_equal(a["summary"].drop(columns=list(TIME_COLUMNS)), b["summary"].drop(columns=list(TIME_COLUMNS)))
+TABLE_KEYS = {"cv": ["model", "n_past", "n_future", "fold"], "per_seed": ["surrogate", "model", "variant", "seed"],
+              "summary": ["surrogate", "variant"]}
+
+
+@pytest.mark.parametrize("table", TABLE_KEYS)
+def test_same_seed_same_results_and_the_wall_clock_apart(tiny, table):
+    """The result part of a table is equal across two runs with one seed; its timing twin has the training seconds."""
+    keys = TABLE_KEYS[table]
+    (ra, ta), (rb, _) = (dataset_stage.split_timing(tiny[r][table], keys) for r in "ab")
+    pd.testing.assert_frame_equal(ra, rb)
+    assert not set(ra.columns) & set(dataset_stage.TIMING_COLUMNS)
+    assert list(ta.columns[:len(keys)]) == keys and (ta["train_s"] > 0).all()
+
+
+def test_cv_grid_and_surrogates_are_complete(tiny):
+    a = tiny["a"]
     assert set(a["summary"]["surrogate"]) == set(SURROGATES)
     assert len(a["cv"]) == 2 * 1 * 2 and a["cv_sum"]["chosen"].sum() == 1
 
@@ -163,16 +177,28 @@ def test_timing_positive_and_graph_time_only_for_gnns(tiny):
         experiment.timing(tiny["a"]["models"], 0, 3)
 
 
-def test_metrics_cover_the_claim_names(tiny):
-    m = tiny["a"]["metrics"]
+def test_metrics_and_timings_cover_the_claim_names_apart(tiny):
+    m, t = tiny["a"]["metrics"], tiny["a"]["timings"]
     for name in SURROGATES:
-        for key in ("open_ade_m", "closed_ade_m", "closed_lane_acc", "speedup_single", "speedup_batched", "faithful"):
-            assert f"{name}_{key}" in m
-    for key in ("gat_minus_gcn_closed_ade_m", "gnn_graph_share", "fix_closed_lane_acc", "n_closed_faithful",
-                "train_time_s_mlp", "sim_time_s_gnn_with_graph_updates", "closed_loop_error_growth_mlp_cnn_lstm"):
-        assert key in m
-    assert all(isinstance(v, (int, float, str)) for v in m.values())
+        assert {f"{name}_{k}" for k in ("open_ade_m", "closed_ade_m", "closed_lane_acc", "faithful")} <= set(m)
+        assert {f"{name}_{k}" for k in ("train_s", "sim_s_single", "speedup_single", "speedup_batched")} <= set(t)
+    assert not set(m) & set(t)
+    assert not [k for k in m if re.search(r"(_train_s|_train_min|_sim_s|speedup|graph_s|graph_share|time_s)", k)]
+    assert set(experiment.HEADLINE) <= set(m) and 3 <= len(experiment.HEADLINE) <= 6
+    registry = pd.read_csv(ROOT / "data/claims/registry.csv", dtype=str, keep_default_na=False)
+    rows = registry[registry["results"] == "r2_20_lane_surrogates"]
+    names = set(re.findall(r"[A-Za-z_]\w*", " ".join(rows[["metric", "rule", "partly_rule"]].to_numpy().ravel())))
+    assert names - {"and", "or", "not", "abs", "min", "max"} <= set(m) | set(t)
+    assert all(isinstance(v, (int, float, str)) for v in {**m, **t}.values())
     assert m["fix_non_graph_model"] in experiment.NON_GRAPH
+
+
+def test_error_growth_table_holds_the_drawn_curves(tiny):
+    curves = experiment.mean_curves(tiny["a"]["study"]["results"])
+    table = experiment.error_growth_table({**curves, "stand still": curves["mlp"] * 2}, 0.032)
+    assert list(table.columns) == ["t_s"] + [f"{n}_ade_m" for n in SURROGATES] + ["stand_still_ade_m"]
+    np.testing.assert_allclose(table["t_s"], 0.032 * np.arange(1, tiny["params"].closed_loop_steps + 1))
+    np.testing.assert_array_equal(table["gat_ade_m"], curves["gat"][1:])
 
 
 def test_saved_models_reload_to_the_same_predictions(tiny, tmp_path):

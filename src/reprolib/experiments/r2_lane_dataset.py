@@ -14,6 +14,9 @@ under ``data/r2/lane_runs/`` (format ``reprolib.lane/1``, see :mod:`reprolib.lan
 - Section 2.4: scenario-level train/val/test split, min-max bounds of the training scenarios, and the
   FSM-state classes before/after :func:`~reprolib.lane.dataset.downsample_majority` (our reading of
   "classes": the report does not say which classes are skewed; the FSM state is the only label).
+- Wall-clock numbers (PyBullet seconds, real-time factor) differ on every run, so they sit in the
+  ``r2_dataset_scenarios_timing`` table and :func:`timing_metrics`, never in a result table or the
+  results metrics (:func:`split_timing`): the same seed gives byte-identical results.
 
 Seeds: scenario ``i`` uses ``SeedSequence([seed, 0, i])``, the split ``[seed, 2]``, the down-sampling
 ``[seed, 1]`` (see :func:`stream_seed`).
@@ -25,7 +28,7 @@ import os
 import re
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Sequence
 
 import numpy as np
 import pandas as pd
@@ -56,6 +59,11 @@ MIN_SPACING = 0.4              # m, LaneScenario.from_seed's default start spaci
 # every robot fits whatever lanes it draws: the shortest lane holds this many at MIN_SPACING
 MAX_ROBOTS = int(min(Track().lane_length(d) for d in Track().lane_offsets) // MIN_SPACING)
 _SCENARIO_FILE = re.compile(r"scenario_(\d+)\.npz(\.prov\.json)?")
+#: wall-clock columns (s, or simulated over wall s) of the R2 tables; :func:`split_timing` moves them out
+TIMING_COLUMNS = ("wall_time_s", "setup_s", "real_time_factor", "train_s", "train_s_std")
+#: the metrics of Tables 2.1 / 2.2, Figure 2.2's balance and section 2.4's skew (claims R2-03..09, R2-34)
+HEADLINE = ("x_range", "y_range", "delta_x_range", "delta_y_range", "x_peak_to_mean",
+            "state_majority_over_minority_before")
 
 
 @notebook_params
@@ -96,8 +104,16 @@ def lane_change_count(run) -> int:
     return int(np.count_nonzero(np.diff(np.asarray(run["target_lane"]), axis=0)))
 
 
+def split_timing(df: pd.DataFrame, keys: Sequence[str]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``df`` without its wall-clock :data:`TIMING_COLUMNS` (the result table, the same bytes on every
+    rerun) and those columns beside the identifying ``keys`` (its ``<name>_timing`` twin)."""
+    timed = [c for c in df.columns if c in TIMING_COLUMNS]
+    return df.drop(columns=timed), df[list(keys) + timed]
+
+
 def generate(params, run=None, progress: bool = False) -> pd.DataFrame:
-    """Simulate and save every scenario; return the scenarios table (one row per scenario).
+    """Simulate and save every scenario; return the scenarios table (one row per scenario, results and
+    wall-clock columns: :func:`split_timing` separates them).
 
     Each scenario is written atomically to ``<output_root>/data/r2/lane_runs/scenario_XXX.npz`` (and
     stamped with ``run.stamp`` when a :class:`~reprolib.pipeline.Run` is given); scenario files left by
@@ -152,7 +168,7 @@ def beside_paper(name: str, ours: pd.DataFrame) -> pd.DataFrame:
     """Our table beside the published one ``data/paper_values/<name>.csv`` (as the report shows it)."""
     import yaml
 
-    from ..pipeline.report import paper_beside_ours
+    from ..pipeline.paper_values import paper_beside_ours
 
     paper_dir = PROJECT_ROOT / "data/paper_values"
     spec = yaml.safe_load((paper_dir / "tables.yaml").read_text())[name]
@@ -257,9 +273,19 @@ def share_outside_unit(runs, bounds: dict) -> float:
 
 
 # -- everything the notebook shows ------------------------------------------------------------------
+def timing_metrics(scenarios: pd.DataFrame) -> dict:
+    """Wall-clock numbers of :func:`generate`'s table (``Run.timings``): real-time factors (simulated over
+    wall s of the control loop), the stand-in's wall s for R2's "180 s simulation" (Webots: ~90 s, other
+    hardware) and the total wall s of every scenario (world building included)."""
+    rtf = scenarios["real_time_factor"]
+    return {"real_time_factor_min": float(rtf.min()), "real_time_factor_mean": float(rtf.mean()),
+            "real_time_factor_max": float(rtf.max()), "pybullet_wall_s_per_180s_run": float(180.0 / rtf.mean()),
+            "wall_time_s_total": float(scenarios["wall_time_s"].sum() + scenarios["setup_s"].sum())}
+
+
 def analyse(params, scenarios: pd.DataFrame) -> dict:
     """Load the scenarios written by :func:`generate` and build the tables, histograms, class balance,
-    min-max bounds and headline metrics."""
+    min-max bounds and the result metrics (no wall-clock numbers: :func:`timing_metrics`)."""
     runs = load_runs(params.output_root, scenarios)
     state_names = runs[0]["state_names"]
     t21, t22 = table_2_1(runs), table_2_2(runs)
@@ -276,7 +302,6 @@ def analyse(params, scenarios: pd.DataFrame) -> dict:
     present = classes[classes["n_before"] > 0]
     n_changes = int(scenarios["n_lane_changes"].sum())
     robot_minutes = float(sum(r["x"].shape[1] * len(r["t"]) * float(r["control_dt"]) for r in runs) / 60.0)
-    rtf = scenarios["real_time_factor"]
     metrics = {
         "n_scenarios": len(runs),
         "n_steps_per_scenario": int(min(len(r["t"]) for r in runs)),
@@ -287,11 +312,6 @@ def analyse(params, scenarios: pd.DataFrame) -> dict:
         "n_samples_dataset": int(sum(r["x"].size for r in runs)),
         "n_train_scenarios": len(by_split["train"]), "n_val_scenarios": len(by_split["val"]),
         "n_test_scenarios": len(by_split["test"]),
-        "real_time_factor_min": float(rtf.min()), "real_time_factor_mean": float(rtf.mean()),
-        "real_time_factor_max": float(rtf.max()),
-        # the stand-in's wall time for R2's "180 s simulation" (Webots: ~90 s, other hardware)
-        "pybullet_wall_s_per_180s_run": float(180.0 / rtf.mean()),
-        "wall_time_s_total": float(scenarios["wall_time_s"].sum() + scenarios["setup_s"].sum()),
         "n_lane_changes": n_changes,
         "lane_changes_per_robot_minute": n_changes / robot_minutes,
         "speed_max_m_s": float(values["speed"].max()),

@@ -49,6 +49,11 @@ Steps
    scenes, one torch thread, GNN graph-building seconds separately. Speed-ups are ratios measured
    side by side on this machine (R2's absolute times come from other hardware).
 
+Wall-clock numbers (training seconds, the timing) differ on every run: they sit in the ``_timing``
+tables (:func:`~reprolib.experiments.r2_lane_dataset.split_timing`), ``r2_surrogate_timing``, Table 6.1's
+time columns and :func:`timing_metrics`, never in the other result tables or :func:`metrics`, so the
+same seed gives byte-identical results.
+
 Seeds: CV fits use ``seed``; model k uses ``seed + k`` for its weights and minibatches (the fix the
 same); the timing scenario is ``LaneScenario.from_seed(seed)``.
 """
@@ -92,10 +97,14 @@ CLOSED_LOOP_MIN_LANE_ACC = 0.9          # closed loop "yes" needs >= 90 % of rob
 CLOSED_LOOP_MAX_ADE_M = Track().lane_width   # ... and a mean position error of at most one lane width (0.2 m)
 SIM_SHIFT_M = 0.001                     # m, start-position shift of the perturbed-simulator reference
 OPEN_LOOP_MAX_SKILL = 0.25              # open loop "~": one-step ADE <= 0.25 x the stand-still predictor's
+#: the numbers of R2's main claims: open loop fine, closed loop fails (R2-11, 12, 26, 30), GAT beats GCN (R2-13),
+#: and whether the fix beyond R2 keeps the robots in their lanes
+HEADLINE = ("n_open_ok", "n_closed_faithful", "closed_loop_error_growth_mlp_cnn_lstm", "closed_loop_error_gat",
+            "gat_minus_gcn_closed_ade_m", "fix_closed_lane_acc")
 COLORS = {"mlp": "tab:blue", "cnn": "tab:orange", "lstm": "tab:green", "gcn": "tab:purple", "gat": "tab:red",
           "stand still": "0.5", "constant velocity": "0.2", "simulator": "k"}
 
-Grid = Annotated[list[PositiveInt], Field(min_length=1)]
+Grid = Annotated[list[PositiveInt], Field(min_length=1)]     # a list of distinct ints, e.g. [1, 2, 4, 8]
 
 
 @notebook_params
@@ -106,8 +115,8 @@ class LaneSurrogatesParams:
     batch_size: PositiveInt = 64             # scenes (of all robots) per Adam step
     lr: PositiveFloat = 1e-3                 # Adam learning rate
     train_stride: PositiveInt = 1            # training windows every k-th step (consecutive 32 ms steps are near copies)
-    cv_n_past: Grid = Field(default_factory=lambda: [1, 4])     # CV grid of n (past poses in); or "1,2,4,8"
-    cv_n_future: Grid = Field(default_factory=lambda: [1, 3])   # CV grid of m (future deltas out); or "1,3,5"
+    cv_n_past: Grid = Field(default_factory=lambda: [1, 4])     # CV grid of n (past poses in)
+    cv_n_future: Grid = Field(default_factory=lambda: [1, 3])   # CV grid of m (future deltas out)
     cv_folds: Annotated[int, Field(ge=2)] = 2    # scenario-level folds over the train + val scenarios
     cv_epochs: PositiveInt = 2               # epochs of each CV fit
     cv_model: Literal["mlp", "cnn", "lstm", "gcn", "gat"] = "mlp"
@@ -121,19 +130,6 @@ class LaneSurrogatesParams:
     timing_scenes: PositiveInt = 100         # scenes of the batched timing
     timing_repeats: PositiveInt = 1          # best of this many timings, simulator and surrogates alike
     output_root: str = "scratch"             # where r2/10 wrote its data; "." in the DVC stage
-
-    @field_validator("cv_n_past", "cv_n_future", mode="before")
-    @classmethod
-    def _parse_grid(cls, v):
-        """Also accept ``"1,2,4,8"`` (params.yaml: DVC cannot interpolate a list into a command) or one int."""
-        if isinstance(v, str):
-            try:
-                return [int(x) for x in v.replace(" ", "").split(",") if x]
-            except ValueError:
-                raise ValueError(f"grid must be a list of integers or a comma-separated string like '1,2,4', got {v!r}") from None
-        if isinstance(v, int) and not isinstance(v, bool):
-            return [v]
-        return v
 
     @field_validator("cv_n_past", "cv_n_future")
     @classmethod
@@ -462,6 +458,20 @@ def mean_curves(results: dict) -> dict:
     return {n: np.mean([r["curve"] for (m, _), r in results.items() if m == n], axis=0) for n in names}
 
 
+#: column stems of the curves that are not surrogates (:func:`error_growth_table`)
+CURVE_COLUMNS = {"stand still": "stand_still", "constant velocity": "constant_velocity",
+                 SIMULATOR_ROW: "simulator_perturbed"}
+
+
+def error_growth_table(curves: Mapping[str, np.ndarray], dt: float) -> pd.DataFrame:
+    """The curves of :func:`plot_error_growth` as drawn, one wide table (for DVC plots): ``t_s`` (s since the
+    closed-loop start, steps 1..H of ``dt`` s) and one ``<curve>_ade_m`` column (mean position error, m) per curve."""
+    n = len(next(iter(curves.values())))
+    table = {"t_s": (np.arange(n) * dt)[1:]}
+    table.update({f"{CURVE_COLUMNS.get(name, name)}_ade_m": np.asarray(c)[1:] for name, c in curves.items()})
+    return pd.DataFrame(table)
+
+
 # -- the fix ----------------------------------------------------------------------------------------
 def best_non_graph(summary: pd.DataFrame) -> str:
     """The non-graph surrogate with the smallest mean validation closed-loop ADE (then highest lane accuracy)."""
@@ -665,16 +675,15 @@ def table_6_1(summary: pd.DataFrame, times: pd.DataFrame, sim_ref: dict) -> pd.D
     return pd.DataFrame(rows)[cols]
 
 
-def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd.DataFrame, times: pd.DataFrame,
-            cv_sum: pd.DataFrame, baselines: pd.DataFrame, fix_names: list[str], sim_ref: dict) -> dict:
-    """Headline numbers (names used by data/claims/registry.csv); verdicts as 0/1 flags. ``rl_il_open_loop_compared``
-    is 0: R2's comparison with RL / imitation learning (chapter 6) is not part of this stage."""
+def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd.DataFrame, cv_sum: pd.DataFrame,
+            baselines: pd.DataFrame, fix_names: list[str], sim_ref: dict) -> dict:
+    """Result numbers (names used by data/claims/registry.csv; the wall-clock ones are :func:`timing_metrics`'s);
+    verdicts as 0/1 flags. ``rl_il_open_loop_compared`` is 0: R2's comparison with RL / imitation learning
+    (chapter 6) is not part of this stage."""
     b = summary[summary["variant"] == "baseline"].set_index("surrogate")
-    t = times.set_index("surrogate")
     n, mm = chosen_nm(cv_sum)
     m: dict = {"chosen_n_past": n, "chosen_n_future": mm, "cv_grid_points": len(cv_sum),
-               "simulator_s_single": float(times.iloc[0]["single_s"]), "timed_steps": int(times.iloc[0]["steps"]),
-               "timed_scenes": int(times.iloc[0]["scenes"]),
+               "timed_steps": params.timing_steps, "timed_scenes": params.timing_scenes,
                "closed_loop_max_ade_bound_m": CLOSED_LOOP_MAX_ADE_M, "closed_loop_min_lane_acc": CLOSED_LOOP_MIN_LANE_ACC,
                "closed_loop_steps": params.closed_loop_steps, "closed_loop_seconds": params.closed_loop_steps * STEP_S,
                "n_seeds": params.n_seeds, "epochs": params.epochs, "rl_il_open_loop_compared": 0}
@@ -686,11 +695,7 @@ def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd
                   f"{name}_closed_lane_acc": r["closed_lane_acc"], f"{name}_closed_heading_err_rad": r["closed_heading_err_rad"],
                   f"{name}_closed_finite_share": r["closed_finite_share"],
                   f"{name}_closed_over_open_ade": r["closed_ade_m"] / r["open_ade_m"],
-                  f"{name}_open_ok": int(r["open_verdict"] == "~"), f"{name}_faithful": int(r["closed_verdict"] == "yes"),
-                  f"{name}_train_s": r["train_s"], f"{name}_train_min": r["train_s"] / 60.0,
-                  f"{name}_sim_s_single": t.loc[name, "single_s"], f"{name}_sim_s_batched_per_scene": t.loc[name, "batched_per_scene_s"],
-                  f"{name}_speedup_single": t.loc[name, "speedup_single"], f"{name}_speedup_batched": t.loc[name, "speedup_batched"],
-                  f"{name}_graph_s_single": t.loc[name, "single_graph_s"], f"{name}_graph_share": t.loc[name, "graph_share_single"]})
+                  f"{name}_open_ok": int(r["open_verdict"] == "~"), f"{name}_faithful": int(r["closed_verdict"] == "yes")})
     m["n_open_ok"] = sum(m[f"{n}_open_ok"] for n in SURROGATES)
     m["n_closed_faithful"] = sum(m[f"{n}_faithful"] for n in SURROGATES)
     m["min_closed_over_open_ade"] = min(m[f"{n}_closed_over_open_ade"] for n in SURROGATES)
@@ -698,14 +703,6 @@ def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd
     m["min_closed_ade_m"] = min(m[f"{n}_closed_ade_m"] for n in SURROGATES)
     m["gat_minus_gcn_closed_ade_m"] = m["gat_closed_ade_m"] - m["gcn_closed_ade_m"]
     m["gat_minus_gcn_closed_lane_acc"] = m["gat_closed_lane_acc"] - m["gcn_closed_lane_acc"]
-    m["gnn_graph_share"] = float(np.mean([m[f"{n}_graph_share"] for n in GRAPH]))
-    m["gnn_graph_share_min"] = min(m[f"{n}_graph_share"] for n in GRAPH)
-    m["min_speedup_single_non_graph"] = min(m[f"{n}_speedup_single"] for n in NON_GRAPH)
-    m["min_speedup_single_gnn"] = min(m[f"{n}_speedup_single"] for n in GRAPH)
-    m["min_speedup_single"] = min(m[f"{n}_speedup_single"] for n in SURROGATES)
-    m["max_speedup_single"] = max(m[f"{n}_speedup_single"] for n in SURROGATES)
-    m["min_speedup_batched"] = min(m[f"{n}_speedup_batched"] for n in SURROGATES)
-    m["gnn_over_mlp_time_max"] = max(m[f"{n}_sim_s_single"] for n in GRAPH) / m["mlp_sim_s_single"]
     bl = baselines.set_index("model")
     for kind in ("stand still", "constant velocity"):
         key = kind.replace(" ", "_")
@@ -730,18 +727,46 @@ def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd
     m["fix_closed_ade_m"] = min(f["closed_ade_m"].map(_inf))
     m["fix_n_faithful"] = int((f["closed_verdict"] == "yes").sum())
     m["fix_improves_closed_ade"] = int(all(f.loc[n, "closed_ade_m"] < b.loc[n, "closed_ade_m"] for n in fix_names))
-    # the registry's metric names (R2-10..14, 26, 28-30)
+    # named after the registry's metrics (R2-11, 12)
+    m["closed_loop_error_growth_mlp_cnn_lstm"] = min(m[f"{n}_closed_over_open_ade"] for n in NON_GRAPH)
+    m["closed_loop_error_gat"] = m["gat_closed_ade_m"]
+    m["closed_loop_ok_surrogates"] = m["n_closed_faithful"]
+    return _plain(m)
+
+
+def timing_metrics(summary: pd.DataFrame, times: pd.DataFrame) -> dict:
+    """Wall-clock numbers for ``Run.timings`` (names used by data/claims/registry.csv): training seconds and minutes
+    (mean over seeds), the simulator's and each surrogate's seconds per ``timing_steps`` scenario alone and batched,
+    speed-ups (simulator s over surrogate s) and GNN graph-building seconds and shares, from :func:`timing`."""
+    b = summary[summary["variant"] == "baseline"].set_index("surrogate")
+    t = times.set_index("surrogate")
+    m: dict = {"simulator_s_single": times.iloc[0]["single_s"]}
+    for name in SURROGATES:
+        r = t.loc[name]
+        m.update({f"{name}_train_s": b.loc[name, "train_s"], f"{name}_train_min": b.loc[name, "train_s"] / 60.0,
+                  f"{name}_sim_s_single": r["single_s"], f"{name}_sim_s_batched_per_scene": r["batched_per_scene_s"],
+                  f"{name}_speedup_single": r["speedup_single"], f"{name}_speedup_batched": r["speedup_batched"],
+                  f"{name}_graph_s_single": r["single_graph_s"], f"{name}_graph_share": r["graph_share_single"]})
+    m["gnn_graph_share"] = float(np.mean([m[f"{n}_graph_share"] for n in GRAPH]))
+    m["gnn_graph_share_min"] = min(m[f"{n}_graph_share"] for n in GRAPH)
+    m["min_speedup_single_non_graph"] = min(m[f"{n}_speedup_single"] for n in NON_GRAPH)
+    m["min_speedup_single_gnn"] = min(m[f"{n}_speedup_single"] for n in GRAPH)
+    m["min_speedup_single"] = min(m[f"{n}_speedup_single"] for n in SURROGATES)
+    m["max_speedup_single"] = max(m[f"{n}_speedup_single"] for n in SURROGATES)
+    m["min_speedup_batched"] = min(m[f"{n}_speedup_batched"] for n in SURROGATES)
+    m["gnn_over_mlp_time_max"] = max(m[f"{n}_sim_s_single"] for n in GRAPH) / m["mlp_sim_s_single"]
+    # named after the registry's metrics (R2-10, 14, 28)
     m["train_time_s_mlp"] = m["mlp_train_s"]
     m["train_time_min_surrogates_max"] = max(m[f"{n}_train_min"] for n in SURROGATES)
     m["sim_time_s_surrogates_max"] = max(m[f"{n}_sim_s_single"] for n in SURROGATES)
     m["sim_time_s_gnn_with_graph_updates"] = max(m[f"{n}_sim_s_single"] for n in GRAPH)
-    m["closed_loop_error_growth_mlp_cnn_lstm"] = min(m[f"{n}_closed_over_open_ade"] for n in NON_GRAPH)
-    m["closed_loop_error_gat"] = m["gat_closed_ade_m"]
-    m["closed_loop_ok_surrogates"] = m["n_closed_faithful"]
-    out = {}
-    for k, v in m.items():
-        out[k] = v if isinstance(v, str) else int(v) if isinstance(v, (bool, np.bool_, int, np.integer)) else float(v)
-    return out
+    return _plain(m)
+
+
+def _plain(m: dict) -> dict:
+    """JSON-ready values: strings kept, integers and flags as int, the rest as float."""
+    return {k: v if isinstance(v, str) else int(v) if isinstance(v, (bool, np.bool_, int, np.integer)) else float(v)
+            for k, v in m.items()}
 
 
 # -- figures ----------------------------------------------------------------------------------------

@@ -4,9 +4,10 @@ The registry ``data/claims/registry.csv`` holds one row per claim:
 
 ``id, report, section, claim, metric, paper_value, results, rule, partly_rule, issue``
 
-``results`` names a metrics file ``reports/metrics/<results>.json`` written by a stage; ``metric`` is
-the number from it shown as "our value"; ``rule`` and ``partly_rule`` are expressions over the
-names in that file (evaluated by simpleeval: comparisons, arithmetic, ``and``/``or``, ``abs``,
+``results`` names a stage's metrics file ``reports/metrics/<results>.json``; its wall-clock twin
+``<results>_timing.json`` (``Run.timings``), if present, is read with it (the two share no name), so a
+timing claim reads the same way as any other. ``metric`` is the number shown as "our value"; ``rule``
+and ``partly_rule`` are expressions over the names in those files (evaluated by simpleeval: comparisons, arithmetic, ``and``/``or``, ``abs``,
 ``min``, ``max``, ``log10``). The verdict is
 
 - ``not yet run``     -- no results file or no rule yet,
@@ -68,6 +69,13 @@ def verdict(row, metrics_dir: Path) -> tuple[str, object]:
     if not path.exists():
         return "not yet run", ""
     names = _load_metrics(path)
+    timing = path.with_name(f"{row['results']}_timing.json")
+    if timing.exists():
+        timing_names = _load_metrics(timing)
+        shared = sorted(set(names) & set(timing_names))
+        if shared:
+            raise ClaimError(f"claim {row['id']}: {path.name} and {timing.name} both define {shared}")
+        names.update(timing_names)
     if row["metric"] not in names:
         raise ClaimError(f"claim {row['id']}: metric {row['metric']!r} not in {path}; available: {sorted(names)}")
     ours = names[row["metric"]]

@@ -215,7 +215,11 @@ STAGES: tuple[Stage, ...] = (
 )
 
 #: Curves a user compares across experiments (``dvc plots diff``).
-PLOTS: tuple[Plot, ...] = ()
+PLOTS: tuple[Plot, ...] = (
+    Plot("r2_error_growth", "t_s",
+         ("mlp_ade_m", "cnn_ade_m", "lstm_ade_m", "gcn_ade_m", "gat_ade_m", "constant_velocity_ade_m"),
+         "R2: closed-loop error growth", "closed-loop time (s)", "ADE (m)"),
+)
 
 REPORT_SOURCE = "src/reprolib/pipeline/report.py"
 REPORT_INPUTS = ("data/claims/registry.csv", "data/paper_values")
