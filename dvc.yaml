@@ -509,6 +509,8 @@ stages:
     - reports/tables/r3_a3c_run_diagnosis.md: {cache: false}
     - reports/tables/r3_transfer_training_timing.csv: {cache: false}
     - reports/tables/r3_transfer_training_timing.md: {cache: false}
+    - reports/tables/r3_results_facts_timing.csv: {cache: false}
+    - reports/tables/r3_results_facts_timing.md: {cache: false}
     - reports/tables/r3_table2_timing_per_step.csv: {cache: false}
     - reports/tables/r3_table2_timing_per_step.md: {cache: false}
     - reports/tables/r3_transfer_learning_timing.csv: {cache: false}
@@ -809,6 +811,7 @@ stages:
     - reports/tables/r3_results_facts.csv
     - reports/tables/r3_a3c_run_diagnosis.csv
     - reports/tables/r3_transfer_training_timing.csv
+    - reports/tables/r3_results_facts_timing.csv
     - reports/tables/r3_table2_timing_per_step.csv
     - reports/tables/r3_transfer_learning_timing.csv
     - reports/figures/r3_fig31_finetune_training.png
@@ -858,4 +861,25 @@ plots:
     title: 'R2: closed-loop error growth'
     x_label: closed-loop time (s)
     y_label: ADE (m)
+    template: linear
+- r3_car_training_curves:
+    x: episode
+    y:
+      reports/tables/r3_car_training_curves.csv:
+      - car_straight_seed0
+      - car_curved_seed0
+    title: 'R3: car training (seed 0)'
+    x_label: episode
+    y_label: scaled episode reward (50-episode moving average)
+    template: linear
+- r3_ship_training_curves:
+    x: episode
+    y:
+      reports/tables/r3_ship_training_curves.csv:
+      - ship_straight_seed0
+      - ship_curved_seed0
+      - ship_straight_1s_seed0
+    title: 'R3: Mariner training (seed 0)'
+    x_label: episode
+    y_label: scaled episode reward (50-episode moving average)
     template: linear

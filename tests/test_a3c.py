@@ -4,12 +4,13 @@ import os
 import time
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
 from reprolib.rl.a3c import (A3CConfig, Actor, Critic, SharedAdam, WorkerError, evaluate, load_checkpoint,
                              train)
-from reprolib.rl.a3c import RECORD_COLUMNS, checkpoint_path, timing_summary
+from reprolib.rl.a3c import RECORD_COLUMNS, TIMING_COLUMNS, checkpoint_path, timing_summary
 from reprolib.rl.toy import ENV_ID, Tracking1DEnv
 
 RANDOM_POLICY_SCALED = 0.27  # uniform random actions on Tracking1D (see reprolib.rl.toy)
@@ -93,14 +94,20 @@ def test_solves_tracking_with_two_workers():
           f"{time.perf_counter() - t:.1f} s")
 
 
-def test_single_worker_is_deterministic():
-    runs = [train(small(seed=s)) for s in (3, 3, 4)] + [train(small(seed=3, start_method="spawn"))]
-    a, b, c, d = (r.episodes.reward.to_numpy() for r in runs)
-    np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(a, d)   # the start method does not change a run
-    assert not np.array_equal(a, c)
-    for pa, pb in zip(runs[0].actor.parameters(), runs[1].actor.parameters()):
-        assert torch.equal(pa, pb)
+def test_single_worker_is_deterministic(tmp_path):
+    """One worker, same seed: the same records (but for the wall clock), weights and checkpoint bytes."""
+    runs, saved = [], []
+    for kw in (dict(seed=3), dict(seed=3), dict(seed=4), dict(seed=3, start_method="spawn")):
+        runs.append(train(small(checkpoint_dir=str(tmp_path), checkpoint_every=7, **kw)))
+        saved.append(checkpoint_path(tmp_path).read_bytes())
+    a, b, c, d = (r.episodes.drop(columns=list(TIMING_COLUMNS)) for r in runs)
+    pd.testing.assert_frame_equal(a, b)
+    pd.testing.assert_frame_equal(a, d)   # the start method does not change a run
+    assert not np.array_equal(a.reward, c.reward)
+    for net in ("actor", "critic"):
+        for pa, pb in zip(getattr(runs[0], net).parameters(), getattr(runs[1], net).parameters()):
+            assert torch.equal(pa, pb)
+    assert saved[0] == saved[1] and saved[0] != saved[2]   # no wall-clock values in the checkpoint
 
 
 def test_locked_unfused_updates_run():
@@ -142,6 +149,8 @@ def test_checkpoint_and_resume(tmp_path):
     df = resumed.episodes
     assert resumed.resumed_from == 20 and len(df) == 30 and df.episode.tolist() == list(range(30))
     np.testing.assert_array_equal(df.reward[:20], first.episodes.reward)
+    # the checkpoint keeps no wall clock: restored records have none, the resumed run's own have theirs
+    assert df[list(TIMING_COLUMNS)][:20].isna().all().all() and (df.step_s[20:] > 0).all()
     assert resumed.env_steps == 10 * 30
     assert load_checkpoint(checkpoint_path(tmp_path))["episodes_done"] == 30
     # the resumed run started from the checkpointed weights and optimiser (Adam step count carried on)

@@ -1,11 +1,12 @@
 """The PyBullet Ackermann car (R3 section 4.1) and its path-following env ``reprolib/CarPath-v0``."""
 import math
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from reprolib.envs.registry import ENV_IDS, EPISODE_STEPS, make
+from reprolib.envs.registry import make, registered
 from reprolib.envs.car import (CarParams, CarPathEnv, CarSim, ackermann_angles, bicycle_angle, fit_circle,
                                measure_top_speed, measure_turning_radius)
 
@@ -102,8 +103,8 @@ def test_turning_radius_at_full_lock():
 
 
 def test_registry_and_check_env():
-    assert {"reprolib/CartPole-v0", "reprolib/MarinerPath-v0", ENV_ID} <= set(ENV_IDS)
-    assert EPISODE_STEPS[ENV_ID] == 300
+    assert {"reprolib/MarinerPath-v0", ENV_ID} <= set(registered())
+    assert gym.spec(ENV_ID).max_episode_steps == 300
     env = make(ENV_ID)
     assert env.spec.max_episode_steps == 300
     check_env(env.unwrapped, skip_render_check=True)

@@ -7,7 +7,7 @@ import sympy as sp
 from gymnasium.utils.env_checker import check_env
 
 from reprolib.analysis.linear_systems import zoh_discretize
-from reprolib.envs.registry import ENV_IDS, make
+from reprolib.envs.registry import make, registered
 from reprolib.envs.cartpole import (
     CartPoleEnv, CartPoleParams, derivatives, dynamics, failed, linearize, rollout, sample_initial_states,
 )
@@ -124,7 +124,7 @@ def test_nonlinear_lqr_rollout_converges_and_tracks_the_linear_model():
 def test_env_passes_gymnasium_checker_and_is_seeded():
     check_env(CartPoleEnv(), skip_render_check=True)
     env = make("reprolib/CartPole-v0")
-    assert "reprolib/CartPole-v0" in ENV_IDS
+    assert "reprolib/CartPole-v0" in registered()
     obs_a, _ = env.reset(seed=3)
     obs_b, _ = env.reset(seed=3)
     np.testing.assert_array_equal(obs_a, obs_b)
@@ -150,7 +150,7 @@ def test_env_terminates_rewards_and_truncates():
 
 
 def test_env_rejects_unknown_names_and_values():
-    with pytest.raises(ValueError, match="unknown env 'reprolib/Nope-v0'; allowed: reprolib/CartPole-v0"):
+    with pytest.raises(ValueError, match="unknown env 'reprolib/Nope-v0'; registered reprolib envs: reprolib/CartPole-v0"):
         make("reprolib/Nope-v0")
     with pytest.raises(ValueError, match="unknown reward 'score'; allowed: survival, lqr_cost"):
         CartPoleEnv(reward="score")

@@ -1,11 +1,12 @@
 """Path-following observation, reward (section 4.5) and the Mariner gymnasium env."""
 import math
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from reprolib.envs.registry import ENV_IDS, EPISODE_STEPS, make
+from reprolib.envs.registry import make, registered
 from reprolib.envs.path_following import MarinerPathEnv, observation, path_reward, steering_penalty
 
 ENV_ID = "reprolib/MarinerPath-v0"
@@ -40,8 +41,8 @@ def test_observation_scaling():
 
 
 def test_registry():
-    assert "reprolib/CartPole-v0" in ENV_IDS and ENV_ID in ENV_IDS
-    assert EPISODE_STEPS[ENV_ID] == 300
+    assert ENV_ID in registered()
+    assert gym.spec(ENV_ID).max_episode_steps == 300
     env = make(ENV_ID)
     assert env.spec.max_episode_steps == 300
 

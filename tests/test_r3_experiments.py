@@ -40,6 +40,34 @@ def test_transfer_timing_reproduces_the_reports_arithmetic():
     assert E.speedups(table)["transfer_speedup_formula"] == pytest.approx(12800 / 4460)   # the report's 2.9
 
 
+def test_split_timing_and_curves_table():
+    rows = pd.DataFrame([{"run": "a", "seed": 0, "plateau": 0.9, "elapsed_to_converge_s": 5.0, "elapsed_s": 9.0,
+                          "step_s": 0.01, "cpu_share": 0.5},
+                         {"run": "b", "seed": 1, "plateau": 0.8, "elapsed_to_converge_s": 6.0, "elapsed_s": 8.0,
+                          "step_s": 0.02, "cpu_share": 1.0}])
+    results, timing = E.split_timing(rows)
+    assert list(results.columns) == ["run", "seed", "plateau"]
+    assert list(timing.columns) == ["run", "seed", *E.TIMING_COLUMNS]
+    assert E.timing_metrics(timing)["b_cpu_share"] == 1.0 and len(E.timing_metrics(timing)) == 8
+    records = {("car_straight", 0): pd.DataFrame({"scaled_reward": [0.0, 1.0, 1.0]}),
+               ("car_curved", 0): pd.DataFrame({"scaled_reward": [1.0]})}
+    curves = E.curves_table(records, window=2)
+    assert list(curves.columns) == ["episode", "car_straight_seed0", "car_curved_seed0"]
+    assert curves.episode.tolist() == [1, 2, 3]
+    np.testing.assert_allclose(curves.car_straight_seed0, [0.0, 0.5, 1.0])
+    assert curves.car_curved_seed0.isna().tolist() == [False, True, True]   # padded: empty cells in the CSV
+    assert "deterministic" in E.repeatability_note(1) and "different runs" in E.repeatability_note(2)
+
+
+def test_result_facts_put_the_time_facts_apart():
+    from reprolib.experiments.r3_results import OURS, result_facts
+    timed = {"transfer_speedup_formula", "car_over_ship_step_1", "car_over_ship_time_to_master"}
+    metrics = {metric: 1.0 for metric, _ in OURS.values() if metric not in timed}
+    facts, facts_timing = result_facts(metrics, {k: 2.0 for k in timed})
+    assert set(facts_timing.our_metric) == timed and (facts_timing.value == 2.0).all()
+    assert not set(facts.our_metric) & timed and len(facts) + len(facts_timing) == len(E.paper_table("r3_results_facts"))
+
+
 def test_run_spec_validation_and_env_kwargs():
     with pytest.raises(ValueError, match="allowed: car, ship"):
         E.RunSpec("x", "boat")
@@ -70,9 +98,14 @@ def test_train_run_writes_records_snapshots_and_a_loadable_actor(tmp_path):
     actor = E.final_actor(tmp_path, "tiny_ship", 3)
     last = E.load_actor_weights(E.snapshots(tmp_path, "tiny_ship", 3)[4])
     assert all(np.array_equal(a, b) for a, b in zip(actor.state_dict().values(), last.state_dict().values()))
-    # one worker: a chunked run is bit-for-bit repeatable
-    again = E.train_run(spec, 3, 4, 1, tmp_path / "again", snapshot_every=2, progress=False)
+    # the wall clock is kept apart, so with one worker a rerun leaves every other file byte-identical
+    out = E.run_dir(tmp_path, "tiny_ship", 3)
+    assert not set(E.EPISODE_TIMING) & set(pd.read_csv(out / "episodes.csv").columns)
+    assert list(pd.read_csv(out / "episodes_timing.csv").columns) == [*E.RECORD_KEYS, *E.EPISODE_TIMING]
+    first = {p.name: p.read_bytes() for p in out.iterdir() if p.name != "episodes_timing.csv"}
+    again = E.train_run(spec, 3, 4, 1, tmp_path, snapshot_every=2, progress=False)
     np.testing.assert_array_equal(again.reward, records.reward)
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.name != "episodes_timing.csv"} == first
 
 
 def test_performance_metrics_detect_circling_and_chatter():

@@ -93,6 +93,7 @@ import pybullet
 
 from reprolib.envs.bullet import BulletSimulation
 from reprolib.envs import path_following as pf
+from reprolib.envs.registry import register
 
 URDF_PATH = Path(__file__).resolve().parent / "assets" / "ackermann_car.urdf"
 STEER_JOINTS = ("front_left_steer_joint", "front_right_steer_joint")
@@ -430,3 +431,6 @@ class CarPathEnv(pf.PathFollowingEnv):
     def close(self):
         self.sim.close()
         super().close()
+
+
+register("reprolib/CarPath-v0", f"{__name__}:CarPathEnv", max_episode_steps=pf.EPISODE_STEPS)

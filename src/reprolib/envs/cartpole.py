@@ -34,6 +34,8 @@ import dataclasses
 import gymnasium as gym
 import numpy as np
 
+from .registry import register
+
 INTEGRATORS = ("rk4", "euler")
 REWARDS = ("survival", "lqr_cost")
 THETA_LIMIT_RAD = np.deg2rad(24.0)
@@ -170,3 +172,6 @@ def rollout(initial_states, policy, horizon: int, params: CartPoleParams = CartP
         forces[:, t] = policy(states[:, t])
         states[:, t + 1] = dynamics(states[:, t], forces[:, t], params)
     return states, forces
+
+
+register("reprolib/CartPole-v0", f"{__name__}:CartPoleEnv", max_episode_steps=250)

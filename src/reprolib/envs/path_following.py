@@ -66,6 +66,7 @@ import numpy as np
 
 from reprolib import paths as P
 from reprolib.envs import mariner
+from reprolib.envs.registry import register
 
 REWARDS = ("gaussian", "uniform")
 AMPLITUDE = 2.0
@@ -262,3 +263,6 @@ class MarinerPathEnv(PathFollowingEnv):
     def _vehicle_info(self):
         return {"ui": self._a_prev * RUDDER_MAX, "rudder": float(mariner.rudder_command_frame(self.state[6])),
                 "state": self.state.copy()}
+
+
+register("reprolib/MarinerPath-v0", f"{__name__}:MarinerPathEnv", max_episode_steps=EPISODE_STEPS)

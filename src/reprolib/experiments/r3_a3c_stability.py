@@ -13,6 +13,9 @@ A3C settings, to narrow the cause down:
 - ``lock_updates``: the shared-Adam steps serialised (no Hogwild race on the optimiser state);
 - ``one_worker``: one worker process (no asynchrony at all; such a run is bit-for-bit repeatable).
 
+With ``n_workers = 1`` every variant runs one worker and the whole stage is deterministic; with several
+workers the same seeds give different runs (Hogwild, see :mod:`reprolib.rl.a3c`).
+
 Everything else is r3/30's configuration (:func:`~reprolib.experiments.r3_path_following.config_for`).
 Each run is one :func:`reprolib.rl.a3c.train` call (no chunks or actor snapshots, unlike r3/30: only the
 curves are compared, so the control is r3/30's configuration but not its exact run). Verdicts per run
@@ -35,6 +38,9 @@ from .r3_results import FIXED_LEVEL, SATURATED, collapse_table
 
 BASE_RUN = "ship_straight"
 RECORDS_FILE = "data/r3/a3c_stability/episodes.csv"
+TIMING_FILE = "data/r3/a3c_stability/episodes_timing.csv"   # the records' wall-clock columns
+RECORD_KEYS = ("variant", "seed", "episode")
+RUN_KEYS = ("variant", "seed")
 # variant -> A3CConfig fields that differ from Table 1 (n_workers replaces the stage's worker count)
 VARIANTS = {
     "table1": {},
@@ -74,21 +80,24 @@ def train_variants(params: StabilityParams, progress: bool = True) -> pd.DataFra
     return pd.concat(frames, ignore_index=True)
 
 
-def save_records(records: pd.DataFrame, root: Path | str) -> Path:
-    """Write the episode records to ``<root>/`` :data:`RECORDS_FILE` (atomically) and return the path."""
-    path = Path(root) / RECORDS_FILE
-    with atomic_path(path) as tmp:                  # creates the directory
-        records.to_csv(tmp, index=False, lineterminator="\n")
-    return path
+def save_records(records: pd.DataFrame, root: Path | str) -> tuple[Path, Path]:
+    """Write the episode records to ``<root>/`` :data:`RECORDS_FILE` without their wall-clock columns,
+    and those keyed by variant, seed and episode to :data:`TIMING_FILE` (atomically); return both paths."""
+    paths = (Path(root) / RECORDS_FILE, Path(root) / TIMING_FILE)
+    for path, table in zip(paths, rpf.split_timing(records, a3c.TIMING_COLUMNS, RECORD_KEYS)):
+        with atomic_path(path) as tmp:              # creates the directory
+            table.to_csv(tmp, index=False, lineterminator="\n")
+    return paths
 
 
 def run_table(records: pd.DataFrame) -> pd.DataFrame:
     """One row per run: :func:`collapse_table`'s columns plus ``saturated`` (last-100 mean |a| >=
-    :data:`SATURATED`, whatever the reward) and ``cpu_share``."""
-    runs = {(v, s): r for (v, s), r in records.groupby(["variant", "seed"], sort=False)}
+    :data:`SATURATED`, whatever the reward) and, wall clock (for the ``_timing`` table, see
+    :func:`~reprolib.experiments.r3_path_following.split_timing`), :func:`~reprolib.experiments.r3_path_following.cpu_share`."""
+    runs = {(v, s): r for (v, s), r in records.groupby(list(RUN_KEYS), sort=False)}
     table = collapse_table(runs, FIXED_LEVEL).rename(columns={"run": "variant"})
     table["saturated"] = table.final_mean_abs_action >= SATURATED
-    table["cpu_share"] = [float((r.cpu_s / r.step_s).mean()) for r in runs.values()]
+    table["cpu_share"] = [rpf.cpu_share(r) for r in runs.values()]
     return table
 
 

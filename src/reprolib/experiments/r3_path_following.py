@@ -4,8 +4,11 @@ steering-rate penalty and the time usage (notebooks ``r3/10`` ... ``r3/50``).
 A *run* is one A3C training of one :class:`RunSpec` with one seed, written to
 ``data/r3/<name>/seed<k>/`` (one directory per configuration, so each stage owns its own outputs):
 
-- ``episodes.csv`` -- the A3C episode records (:data:`reprolib.rl.a3c.RECORD_COLUMNS`) plus ``run``,
-  ``seed`` and ``elapsed_s`` (seconds since the run started, over all its chunks);
+- ``episodes.csv`` -- the A3C episode records (:data:`reprolib.rl.a3c.RECORD_COLUMNS`) with ``run`` and
+  ``seed``, without the wall-clock columns, which are in
+- ``episodes_timing.csv`` -- ``run, seed, episode``, the records' wall-clock columns
+  (:data:`reprolib.rl.a3c.TIMING_COLUMNS`) and ``elapsed_s`` (seconds since the run started, over all its
+  chunks); :func:`load_records` joins the two;
 - ``a3c_latest.pt`` -- the final global networks and optimiser state (:func:`reprolib.rl.a3c.train`'s
   checkpoint; ``init_from`` runs start from another run's);
 - ``actor_ep<NNNNN>.pt`` -- actor snapshots every ``snapshot_every`` episodes (``00000``: the initial
@@ -13,7 +16,12 @@ A *run* is one A3C training of one :class:`RunSpec` with one seed, written to
 
 A run trains in chunks of ``snapshot_every`` episodes, each resuming from the previous chunk's checkpoint
 (networks, both Adam states, episode records); a resumed chunk reseeds its workers from (seed, episodes
-done), so a chunked run is as reproducible as an unchunked one (see :mod:`reprolib.rl.a3c`).
+done), so a chunked run is as reproducible as an unchunked one (see :mod:`reprolib.rl.a3c`): with one
+worker every file of the run directory but ``episodes_timing.csv`` is byte-identical on a rerun into the
+same root (the checkpoint's config names its directory).
+
+Result tables hold no wall-clock numbers: :func:`split_timing` moves the columns of :data:`TIMING_COLUMNS`
+of a training table into its ``<table>_timing`` twin, keyed by run and seed.
 
 Convergence rule (section 5.5 needs "episodes to converge", the report gives no rule): the first episode
 at which the moving average (window :data:`WINDOW` episodes, in finishing order) of the scaled episode
@@ -48,6 +56,10 @@ WINDOW = 50
 LEVEL = 0.95
 PLATEAU_LAST = 100
 STEPS_PER_EPISODE = pf.EPISODE_STEPS
+EPISODE_TIMING = a3c.TIMING_COLUMNS + ("elapsed_s",)   # wall-clock columns of a run's records
+RECORD_KEYS = ("run", "seed", "episode")
+# wall-clock columns of training_row: they go to the <table>_timing tables, not the result tables
+TIMING_COLUMNS = ("elapsed_to_converge_s", "elapsed_s", "step_s", "cpu_share")
 STEER_LIMIT = {"car": math.radians(30.0), "ship": pf.RUDDER_MAX}   # rad, the command a = 1
 # the fixed start of every performance episode (section 4.10's ranges: the largest offset, 30 deg)
 PERFORMANCE_START = {"car": {"offset": 5.0, "heading": math.radians(30.0)},
@@ -218,8 +230,10 @@ def train_run(spec: RunSpec, seed: int, episodes: int, n_workers: int, root: Pat
     records = pd.concat(frames, ignore_index=True)
     records.insert(0, "seed", seed)
     records.insert(0, "run", spec.name)
-    with atomic_path(out / "episodes.csv") as tmp:
-        records.to_csv(tmp, index=False)
+    results, timing = split_timing(records, EPISODE_TIMING, RECORD_KEYS)
+    for name, table in (("episodes.csv", results), ("episodes_timing.csv", timing)):
+        with atomic_path(out / name) as tmp:
+            table.to_csv(tmp, index=False, lineterminator="\n")
     return records
 
 
@@ -235,10 +249,14 @@ def load_actor_weights(path: Path | str) -> a3c.Actor:
 
 
 def load_records(root: Path | str, name: str, seed: int) -> pd.DataFrame:
+    """A run's episode records as :func:`train_run` returned them (``episodes.csv`` joined with
+    ``episodes_timing.csv``)."""
     path = run_dir(root, name, seed) / "episodes.csv"
     if not path.exists():
         raise FileNotFoundError(f"no records of run {name} seed {seed} at {path}: run its stage first")
-    return pd.read_csv(path)
+    results, timing = pd.read_csv(path), pd.read_csv(path.with_name("episodes_timing.csv"))
+    columns = ["run", "seed", *a3c.RECORD_COLUMNS, "elapsed_s"]
+    return results.merge(timing, on=list(RECORD_KEYS), how="left", validate="one_to_one")[columns]
 
 
 def final_actor(root: Path | str, name: str, seed: int) -> a3c.Actor:
@@ -251,6 +269,36 @@ def snapshots(root: Path | str, name: str, seed: int) -> dict[int, Path]:
     return {int(p.stem.removeprefix("actor_ep")): p for p in paths}
 
 
+# ------------------------------------------------------------------ wall clock and repeatability
+
+def split_timing(table: pd.DataFrame, columns=TIMING_COLUMNS, keys=("run", "seed")) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``table`` without its wall-clock ``columns``, and the ``<table>_timing`` table: ``keys`` and
+    those columns (so a rerun with the same seed leaves the result table byte-identical)."""
+    columns, keys = list(columns), list(keys)
+    return table.drop(columns=columns), table[keys + columns]
+
+
+def cpu_share(records: pd.DataFrame) -> float:
+    """Mean over episodes of a worker's CPU time over wall time per step (1: it had a core to itself;
+    below 1 the machine was shared)."""
+    return float((records.cpu_s / records.step_s).mean())
+
+
+def timing_metrics(timing: pd.DataFrame) -> dict:
+    """``<run>_<column>``: the mean over seeds of each wall-clock column of a ``*_training_timing`` table
+    (for :meth:`~reprolib.pipeline.artifacts.Run.timings`)."""
+    means = timing.groupby("run", sort=False)[list(TIMING_COLUMNS)].mean()
+    return {f"{run}_{col}": float(means.loc[run, col]) for run in means.index for col in TIMING_COLUMNS}
+
+
+def repeatability_note(n_workers: int) -> str:
+    """The caption sentence on whether the A3C runs behind a table or figure repeat exactly."""
+    if n_workers == 1:
+        return "One A3C worker: deterministic, the same seed gives the same runs."
+    return (f"{n_workers} asynchronous A3C workers: the order of their lock-free updates depends on the OS "
+            "scheduler, so the same seed gives different runs (n_workers = 1 is deterministic).")
+
+
 # -------------------------------------------------------------------------------- curves and rules
 
 def moving_average(values, window: int = WINDOW) -> np.ndarray:
@@ -259,6 +307,16 @@ def moving_average(values, window: int = WINDOW) -> np.ndarray:
     c = np.cumsum(np.insert(v, 0, 0.0))
     n = np.minimum(np.arange(1, len(v) + 1), window)
     return (c[1:] - c[np.arange(1, len(v) + 1) - n]) / n
+
+
+def curves_table(records: dict, window: int = WINDOW) -> pd.DataFrame:
+    """The training curves of the figures as one wide table (for DVC plots): ``episode`` (1-based) and a
+    column ``<run>_seed<k>`` per ``(run, seed) -> records`` entry with the ``window``-episode
+    :func:`moving_average` of the scaled episode reward; shorter runs end in empty cells."""
+    table = pd.DataFrame({f"{name}_seed{seed}": pd.Series(moving_average(r.scaled_reward.to_numpy(), window))
+                          for (name, seed), r in records.items()})
+    table.insert(0, "episode", np.arange(1, len(table) + 1))
+    return table
 
 
 def plateau(scaled_reward, last: int = PLATEAU_LAST) -> float:
@@ -336,8 +394,9 @@ def path_of(spec: RunSpec):
 
 
 def training_row(spec: RunSpec, records: pd.DataFrame, target: float | None = None) -> dict:
-    """Summary of one run's curve: plateau, episodes and elapsed seconds to converge, per-step times
-    (``cpu_share``: worker CPU time over wall time per step; below 1 the machine was shared)."""
+    """Summary of one run's curve: plateau and episodes to converge; and its wall clock
+    (:data:`TIMING_COLUMNS`, which :func:`split_timing` moves out of result tables): elapsed seconds to
+    converge and in all, mean seconds per worker step, :func:`cpu_share`."""
     scaled = records.scaled_reward.to_numpy()
     own = plateau(scaled)
     episodes = convergence_episode(scaled, own if target is None else target)
@@ -348,7 +407,7 @@ def training_row(spec: RunSpec, records: pd.DataFrame, target: float | None = No
             "episodes": len(records), "first_50": float(scaled[:WINDOW].mean()), "plateau": own,
             "target": own if target is None else target, "episodes_to_converge": episodes,
             "elapsed_to_converge_s": wall, "elapsed_s": float(records.elapsed_s.iloc[-1]),
-            "step_s": float(records.step_s.mean()), "cpu_share": float((records.cpu_s / records.step_s).mean()),
+            "step_s": float(records.step_s.mean()), "cpu_share": cpu_share(records),
             "n_workers": int(records.worker.nunique())}
 
 
@@ -384,13 +443,14 @@ def paper_table(name: str) -> pd.DataFrame:
 def transfer_timing(car: pd.DataFrame, ship: pd.DataFrame, finetune: pd.DataFrame, step_cost: dict,
                     paper: pd.DataFrame) -> pd.DataFrame:
     """Section 5.5's computation from our runs. ``car``/``ship``/``finetune``: rows of
-    :func:`training_row` (one per seed); ``step_cost``: seconds per worker step of each vehicle with the
-    runs' worker count (Table 2, measured side by side); ``paper``: ``r3_transfer_learning_timing``.
+    :func:`training_row` (one per seed, wall-clock columns included); ``step_cost``: seconds per worker
+    step of each vehicle with the runs' worker count (Table 2, measured side by side); ``paper``:
+    ``r3_transfer_learning_timing``.
 
     Per scenario: episodes to converge (mean over seeds), steps per worker (episodes x 300 / workers),
     times ``step_cost`` = ``total_time_s`` (the report's formula, with its Table 2 per-step cost); the
     measured elapsed seconds of our runs until convergence (``measured_s``, mean over seeds; on a shared
-    machine it includes the contention, see ``cpu_share`` of the training table); and
+    machine it includes the contention, see ``cpu_share`` of the ``*_training_timing`` tables); and
     ``paper_priced_total_s``: our episode counts priced at the report's per-step cost and thread count."""
     price = {"car": paper.iloc[0], "ship": paper.iloc[1]}   # rows: Manta from scratch, Mariner from scratch
     ship_s_per_step = price["ship"].total_time_s / (price["ship"].episodes * STEPS_PER_EPISODE / 8)

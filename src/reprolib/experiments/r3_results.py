@@ -1,5 +1,5 @@
 """R3's result facts (``data/paper_values/r3_results_facts.csv``: the numbers sections 5.1-5.5 state in
-the text) beside ours, from the headline metrics of ``r3/40`` (notebook ``r3/40_transfer_and_timing``),
+the text) beside ours, from the metrics and timings of ``r3/40`` (notebook ``r3/40_transfer_and_timing``),
 and the diagnosis of every A3C run of r3/20-r3/40: did it learn, and did its policy collapse?"""
 from __future__ import annotations
 
@@ -26,13 +26,16 @@ OURS = {
 }
 
 
-def result_facts(metrics: dict) -> pd.DataFrame:
-    """One row per fact of the paper table: ``fact``, ``value`` (ours) and how ours is defined."""
+def result_facts(metrics: dict, timings: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """One row per fact of the paper table: ``fact``, ``value`` (ours) and how ours is defined; facts
+    whose metric is one of the stage's ``timings`` (wall clock) form the second table
+    (``r3_results_facts_timing``), the others, from ``metrics``, the first."""
     rows = []
     for fact in paper_table("r3_results_facts").fact:
         if fact in OURS:
             metric, definition = OURS[fact]
-            rows.append({"fact": fact, "value": metrics[metric], "our_metric": metric, "definition": definition})
+            value = timings[metric] if metric in timings else metrics[metric]
+            rows.append({"fact": fact, "value": value, "our_metric": metric, "definition": definition})
         elif fact == "action_penalty_beta_smooth":
             rows.append({"fact": fact, "value": SPECS["car_straight_beta01"].beta, "our_metric": "",
                          "definition": "beta of our run (r3/50)"})
@@ -41,7 +44,9 @@ def result_facts(metrics: dict) -> pd.DataFrame:
                          "definition": "beta of our run (r3/50)"})
         else:
             raise ValueError(f"r3_results_facts has a fact {fact!r} with no counterpart here; known: {sorted(OURS)}")
-    return pd.DataFrame(rows)
+    facts = pd.DataFrame(rows)
+    timed = facts.our_metric.isin(list(timings))
+    return facts[~timed].reset_index(drop=True), facts[timed].reset_index(drop=True)
 
 
 def episodes_to_level(scaled_reward, level: float, window: int = WINDOW) -> float:

@@ -178,7 +178,8 @@ STAGES: tuple[Stage, ...] = (
                 "data/r3/ship_straight_1s", "data/r3/ship_straight_narrow", "data/r3/ship_straight_uniform"),
         data=("data/r3/car_finetune",),
         tables=("r3_transfer_training", "r3_transfer_performance", "r3_results_facts", "r3_a3c_run_diagnosis"),
-        timing_tables=("r3_transfer_training_timing", "r3_table2_timing_per_step", "r3_transfer_learning_timing"),
+        timing_tables=("r3_transfer_training_timing", "r3_results_facts_timing", "r3_table2_timing_per_step",
+                       "r3_transfer_learning_timing"),
         figures=("r3_fig31_finetune_training", "r3_fig32_zero_shot_transfer", "r3_fig33_finetuned_performance"),
         timed=True,
     ),
@@ -219,6 +220,10 @@ PLOTS: tuple[Plot, ...] = (
     Plot("r2_error_growth", "t_s",
          ("mlp_ade_m", "cnn_ade_m", "lstm_ade_m", "gcn_ade_m", "gat_ade_m", "constant_velocity_ade_m"),
          "R2: closed-loop error growth", "closed-loop time (s)", "ADE (m)"),
+    Plot("r3_car_training_curves", "episode", ("car_straight_seed0", "car_curved_seed0"),
+         "R3: car training (seed 0)", "episode", "scaled episode reward (50-episode moving average)"),
+    Plot("r3_ship_training_curves", "episode", ("ship_straight_seed0", "ship_curved_seed0", "ship_straight_1s_seed0"),
+         "R3: Mariner training (seed 0)", "episode", "scaled episode reward (50-episode moving average)"),
 )
 
 REPORT_SOURCE = "src/reprolib/pipeline/report.py"

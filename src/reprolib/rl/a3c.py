@@ -71,9 +71,10 @@ Multiprocessing design
   worker and surfaces the same way.
 - Checkpoints are written by the parent (the only writer): every ``checkpoint_every`` finished episodes and
   at the end, ``checkpoint_dir/a3c_latest.pt`` (atomic rename) holds the global actor/critic, both Adam
-  states, the number of finished episodes and their records. The snapshot is taken while workers keep
-  updating (no lock, as Hogwild), and episodes in flight at that moment are not in it: ``resume=True``
-  restarts the counter at the finished count and runs the missing episodes afresh.
+  states, the number of finished episodes and their records without the wall-clock columns
+  (:data:`TIMING_COLUMNS`), so a repeatable run writes a byte-identical checkpoint. The snapshot is taken
+  while workers keep updating (no lock, as Hogwild), and episodes in flight at that moment are not in it:
+  ``resume=True`` restarts the counter at the finished count and runs the missing episodes afresh.
 
 Seeding and what Hogwild leaves non-deterministic
 -------------------------------------------------
@@ -86,8 +87,10 @@ interleaving of the processes: when each worker reads the global weights, whose 
 (and, without locks, the occasional torn/overwritten update), and which episodes are reserved by which
 worker -- all OS-scheduling dependent. Curves from the same seed therefore differ run to run; only their
 statistics should agree. With ``n_workers = 1`` there is no interleaving and a run is bit-for-bit
-repeatable (same episode rewards, tested). Resuming reseeds the workers (the ``start`` key), so a
-resumed run is deterministic given the checkpoint but is not the uninterrupted run.
+repeatable (same episode records but for the wall-clock columns, same final weights and checkpoint bytes,
+tested): nothing else in a run depends on the clock (checkpoints are taken every ``checkpoint_every``
+*episodes*). Resuming reseeds the workers (the ``start`` key), so a resumed run is deterministic given the
+checkpoint but is not the uninterrupted run.
 
 Timing (Table 2 of the report)
 ------------------------------
@@ -120,7 +123,7 @@ import torch.multiprocessing as mp
 from torch import nn
 from torch.nn import functional as F
 
-import reprolib.envs.registry  # noqa: F401  (registers the reports' envs)
+import reprolib.envs.car  # noqa: F401  (registers the R3 envs, also in freshly spawned worker processes)
 from reprolib.pipeline.artifacts import atomic_path
 from . import toy  # noqa: F401  (registers the test env)
 
@@ -130,6 +133,8 @@ CHECKPOINT_NAME = "a3c_latest.pt"
 PHASE_COLUMNS = ("action_s", "simulation_s", "sensors_s")
 RECORD_COLUMNS = ("episode", "worker", "worker_episode", "reward", "scaled_reward", "steps", "wall_s",
                   "episode_s", "mean_abs_action", "algorithm_s", "env_s", "step_s", "cpu_s") + PHASE_COLUMNS
+# the wall-clock columns of a record: they vary run to run, so checkpoints and result files leave them out
+TIMING_COLUMNS = ("wall_s", "episode_s", "algorithm_s", "env_s", "step_s", "cpu_s") + PHASE_COLUMNS
 
 
 class WorkerError(RuntimeError):
@@ -406,7 +411,8 @@ class A3CResult:
     """Episode records (one row per finished episode, in finishing order) and the final global networks.
 
     ``wall_s`` of a record is seconds from the start of the ``train`` call that ran it (a resumed run's
-    own records start again from 0; the restored ones keep theirs)."""
+    own records start again from 0; the restored ones have NaN in the wall-clock columns, which
+    checkpoints do not keep)."""
 
     episodes: pd.DataFrame
     actor: Actor
@@ -432,7 +438,8 @@ def save_checkpoint(path: str | Path, actor: Actor, critic: Critic, actor_opt: S
         "actor": {k: v.detach().clone() for k, v in actor.state_dict().items()},
         "critic": {k: v.detach().clone() for k, v in critic.state_dict().items()},
         "actor_opt": actor_opt.state_dict(), "critic_opt": critic_opt.state_dict(),
-        "episodes_done": len(records), "records": [dict(r) for r in records],
+        "episodes_done": len(records),
+        "records": [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in records],
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(config).items()
                    if k != "env_kwargs"},
         "env_kwargs": repr(config.env_kwargs),
