@@ -150,7 +150,7 @@ def test_env_terminates_rewards_and_truncates():
 
 
 def test_env_rejects_unknown_names_and_values():
-    with pytest.raises(ValueError, match="unknown env 'reprolib/Nope-v0'; registered reprolib envs: reprolib/CartPole-v0"):
+    with pytest.raises(ValueError, match="unknown env 'reprolib/Nope-v0'; registered reprolib envs: .*reprolib/CartPole-v0"):
         make("reprolib/Nope-v0")
     with pytest.raises(ValueError, match="unknown reward 'score'; allowed: survival, lqr_cost"):
         CartPoleEnv(reward="score")
