@@ -862,6 +862,18 @@ plots:
     x_label: closed-loop time (s)
     y_label: ADE (m)
     template: linear
+- r1_mse_per_step:
+    x: t_s
+    y:
+      reports/tables/r1_mse_per_step.csv:
+      - mse_depth_0
+      - mse_depth_1
+      - mse_depth_3
+      - mse_depth_5
+    title: 'R1: trajectory-based model test MSE per step (Figure 9)'
+    x_label: time (s)
+    y_label: MSE (eq. 21, per step)
+    template: linear
 - r3_car_training_curves:
     x: episode
     y:

@@ -13,9 +13,11 @@ def artifacts(tmp_path, seed):
     paths = [
         run.table(result["pole_zero"], "r1_fig04_poles_zeros"),
         run.table(experiment.trajectory_table(result["states"][0], result["forces"][0], 0.02), "r1_fig05a_lqr_states"),
-        run.metrics(result["metrics"]),
+        run.metrics(result["metrics"], headline=["time_constant_s", "n_unstable_open_loop"]),
+        run.path("reports/metrics/r1_10_cartpole_lqr_headline.json"),
         run.arrays("r1/cartpole_lqr_rollouts", states=result["states"], forces=result["forces"]),
     ]
+    run.timings()  # wall clock: the one metrics file that may differ
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in paths}
 
 

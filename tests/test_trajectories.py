@@ -2,15 +2,17 @@
 import numpy as np
 import pytest
 
-from reprolib.envs.cartpole import linearize, rollout
+from reprolib.envs.cartpole import CartPoleParams, linearize, rollout
 from reprolib.policies.lqr import lqr_gain
 from reprolib.policies.nn import n_params
 from reprolib.policies.cmaes import trajectory_cost
-from reprolib.policies.trajectories import (dataset_policy, generate_lqr_dataset, generate_nn_dataset,
+from reprolib.policies import trajectories
+from reprolib.policies.trajectories import (chunk_file, dataset_policy, generate_lqr_dataset, generate_nn_dataset,
                                             is_asymptotically_stable, load_dataset, long_run_stable, run_seeds,
                                             save_dataset, validate_dataset)
 
 TINY = dict(horizon=30, popsize=6, max_iter=3, progress=False)
+SEARCH = trajectories.search_policies  # the unpatched search
 
 
 @pytest.fixture(scope="module")
@@ -42,11 +44,45 @@ def test_nn_dataset_schema_and_consistency(nn_ds):
     np.testing.assert_allclose(nn_ds["cost"], trajectory_cost(states, actions, "lqr_cost"))
 
 
-def test_nn_dataset_independent_of_workers_and_chunks(nn_ds):
-    assert_same(nn_ds, generate_nn_dataset(1, 4, seed=11, n_workers=2, chunk_size=2, **TINY))
+def test_nn_dataset_independent_of_workers_and_chunks(nn_ds, tmp_path):
+    assert_same(nn_ds, generate_nn_dataset(1, 4, seed=11, n_workers=2, chunk_size=2, cache_dir=tmp_path, **TINY))
+    assert len(list(tmp_path.glob("*.npz"))) == 2   # each worker saved its chunk
     assert_same(nn_ds, generate_nn_dataset(1, 4, seed=11, n_workers=1, chunk_size=3, **TINY))
     other = generate_nn_dataset(1, 4, seed=12, n_workers=1, chunk_size=2, **TINY)
     assert not np.array_equal(other["initial_states"], nn_ds["initial_states"])
+
+
+class Interrupted(Exception):
+    pass
+
+
+def counting_search(monkeypatch, fail_at=None):
+    """Patch the CMA-ES search to count its calls (one per chunk) and raise at call ``fail_at``."""
+    calls = []
+
+    def search_or_fail(depth, seeds, **kwargs):
+        calls.append(depth)
+        if len(calls) == fail_at:
+            raise Interrupted("simulated interruption")
+        return SEARCH(depth, seeds, **kwargs)
+
+    monkeypatch.setattr(trajectories, "search_policies", search_or_fail)
+    return calls
+
+
+def test_nn_dataset_resumed_from_its_chunk_cache_is_byte_identical(tmp_path, monkeypatch):
+    fresh = save_dataset(tmp_path / "fresh.npz", generate_nn_dataset(1, 5, seed=11, n_workers=1, chunk_size=2, **TINY))
+    cache = tmp_path / "cache"
+    counting_search(monkeypatch, fail_at=2)          # interrupted in chunk 1 of 3 (2 + 2 + 1 runs)
+    with pytest.raises(Interrupted):
+        generate_nn_dataset(1, 5, seed=11, n_workers=1, chunk_size=2, cache_dir=cache, **TINY)
+    assert len(list(cache.iterdir())) == 1          # chunk 0 saved, no temporary left
+    calls = counting_search(monkeypatch)
+    resumed = generate_nn_dataset(1, 5, seed=11, n_workers=1, chunk_size=2, cache_dir=cache, **TINY)
+    assert len(calls) == 2                           # chunk 0 reused, chunks 1 and 2 searched
+    assert save_dataset(tmp_path / "resumed.npz", resumed).read_bytes() == fresh.read_bytes()
+    args = (1, run_seeds(11, 2), 30, CartPoleParams(), {"popsize": 6, "max_iter": 3})
+    assert chunk_file(cache, 11, 0, args) != chunk_file(cache, 11, 0, args[:-1] + ({"popsize": 6, "max_iter": 4},))
 
 
 def test_lqr_dataset_gains_and_seeding():
@@ -149,5 +185,5 @@ def test_generate_counts_stable_runs_among_all_draws():
         rounds += 1
         count = missing + missing // 2 + 1
     assert draws.stable == recount >= len(ds["theta"]) == 30
-    row = experiment.dataset_row("lqr", "train", ds, 1.0, draws)
+    row = experiment.dataset_row("lqr", "train", ds, draws)
     assert row["share_stable_drawn"] == pytest.approx(draws.stable / draws.drawn)

@@ -26,6 +26,7 @@ from tqdm.auto import tqdm
 from ..analysis.prediction_metrics import (
     bootstrap_ci, fit_minmax, per_step_mse, per_trajectory_errors, percentile_band, zeros_baseline,
 )
+from ..envs.cartpole import CartPoleParams
 from ..models.one_step import OneStepConfig, rollout_closed_loop, rollout_open_loop, train_one_step
 from ..models.trajectory import TrajectoryConfig, predict, predict_ensemble, train_trajectory
 from ..pipeline.params import notebook_params
@@ -231,3 +232,12 @@ def metrics(study: dict, tabs: dict) -> dict:
 def curve_band(runs: list[dict]):
     """Mean per-step MSE over seeds and the 66 % band of the first seed's trajectories."""
     return np.mean([r["mse_t"] for r in runs], axis=0), runs[0]["band"]
+
+
+def mse_per_step_table(study: dict, depths=(0, 1, 3, 5), split: str = "test") -> pd.DataFrame:
+    """Figure 9's curves as one wide table (for ``dvc plots``): ``t_s`` (time of steps t = 1..T, s),
+    then per NN depth the eq. 21 per-step MSE (mean over seeds) and its all-zeros baseline."""
+    c, b = study["curves"], study["baselines"]
+    mse = {f"mse_depth_{d}": curve_band(c[("trajectory", f"nn_d{d}", split)])[0] for d in depths}
+    zeros = {f"zeros_baseline_depth_{d}": b[(f"nn_d{d}", split)] for d in depths}
+    return pd.DataFrame({"t_s": np.arange(1, HORIZON + 1) * CartPoleParams().tau, **mse, **zeros})

@@ -20,7 +20,7 @@ from ..models.trajectory import TrajectoryConfig
 from ..pipeline.artifacts import TABLES
 from ..pipeline.params import notebook_params
 from .r1_cartpole_models import n_params_of, summary, train_and_evaluate
-from .r1_cartpole_trajectories import SPLITS, class_depth, dataset_row, generate
+from .r1_cartpole_trajectories import class_depth, generate_datasets
 
 DATA_DIR = "data/r1/trajectories_more"
 NN_CLASSES = ("nn_d0", "nn_d1", "nn_d3", "nn_d5")
@@ -41,17 +41,11 @@ class CartpoleMoreDataParams:
     output_root: str = "scratch"        # also where r1/30's Table 2 is read from
 
 
-def generate_all(params: CartpoleMoreDataParams, save) -> tuple[dict, pd.DataFrame]:
-    """Datasets of every NN depth; ``save(relative_path, dataset)`` stores each one."""
-    data, rows = {}, []
-    for name in NN_CLASSES:
-        data[name] = {}
-        for split in SPLITS:
-            ds, seconds, draws = generate(params, name, split, stream=STREAM)
-            save(f"{DATA_DIR}/{name}_{split}.npz", ds)
-            data[name][split] = ds
-            rows.append(dataset_row(name, split, ds, seconds, draws))
-    return data, pd.DataFrame(rows)
+def generate_all(params: CartpoleMoreDataParams, save) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
+    """Datasets of every NN depth, their table and its timing table; ``save(relative_path, dataset)``
+    stores each one. Resumable after an interruption (chunk cache in ``data/.partial/trajectories_more``, see
+    :func:`~reprolib.experiments.r1_cartpole_trajectories.generate_datasets`)."""
+    return generate_datasets(params, save, NN_CLASSES, DATA_DIR, STREAM)
 
 
 def depth_table(data: dict, params: CartpoleMoreDataParams, reference: pd.DataFrame) -> pd.DataFrame:

@@ -8,9 +8,10 @@ policies that survive 250 steps without being asymptotically stable; we measure 
 """
 from __future__ import annotations
 
+import shutil
 import time
 from pathlib import Path
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -28,6 +29,9 @@ from ..policies.trajectories import (
 SPLITS = ("train", "test")
 CLASSES = ("lqr",) + tuple(f"nn_d{d}" for d in DEPTHS)
 DATA_DIR = "data/r1/trajectories"
+# Chunk cache of interrupted generations. Outside the stage's DVC output folder on purpose: `dvc repro`
+# deletes a stage's outputs before running it, which would throw the finished chunks away.
+PARTIAL = "data/.partial"
 
 
 @notebook_params
@@ -58,13 +62,16 @@ class Draws(NamedTuple):
     stable: int
 
 
-def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 10) -> tuple[dict, float, Draws]:
-    """One dataset of asymptotically stable trajectories, the seconds it took and its :class:`Draws`.
+def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 10,
+             cache_dir: Path | str | None = None) -> tuple[dict, float, Draws]:
+    """One dataset of asymptotically stable trajectories, the wall-clock seconds it took and its :class:`Draws`.
 
     R1 trains and evaluates on asymptotically stable trajectories only (section 5.2.1). Trajectories
     are drawn in rounds (round r uses its own seed, derived from the dataset seed), each one judged
     by :func:`long_run_stable` (100 s re-roll); the first ``n`` stable ones in draw order are kept.
-    ``params`` has seed, n_train, n_test, popsize, max_iter and n_workers.
+    ``params`` has seed, n_train, n_test, popsize, max_iter and n_workers. ``cache_dir``: the CMA-ES
+    chunk cache of :func:`~reprolib.policies.trajectories.generate_nn_dataset` (every round's chunks
+    are keyed by the round's seed, so they share it); LQR rounds are one cheap rollout, not cached.
     """
     n = params.n_train if split == "train" else params.n_test
     seed = class_seed(params.seed, name, split, stream)
@@ -80,7 +87,7 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
             ds = generate_lqr_dataset(count, round_seed)
         else:
             ds = generate_nn_dataset(class_depth(name), count, round_seed, n_workers=params.n_workers,
-                                     popsize=params.popsize, max_iter=params.max_iter)
+                                     cache_dir=cache_dir, popsize=params.popsize, max_iter=params.max_iter)
         is_stable = long_run_stable(ds)
         drawn += count
         stable += int(is_stable.sum())
@@ -97,7 +104,7 @@ def select(ds: dict, mask) -> dict:
     return {k: np.asarray(v)[mask] if k in ARRAY_KEYS else v for k, v in ds.items()}
 
 
-def dataset_row(name: str, split: str, ds: dict, seconds: float, draws: Draws) -> dict:
+def dataset_row(name: str, split: str, ds: dict, draws: Draws) -> dict:
     """One row of the datasets table; ``share_stable_drawn`` counts the stable runs among ALL draws
     (surplus stable runs of the last round included, though only the first ``n`` are kept)."""
     depth = class_depth(name)
@@ -106,8 +113,32 @@ def dataset_row(name: str, split: str, ds: dict, seconds: float, draws: Draws) -
         "n_params": 4 if name == "lqr" else n_params(depth), "n": len(ds["theta"]), "n_drawn": draws.drawn,
         "share_stable_drawn": draws.stable / draws.drawn,
         "share_settled_250": float(is_asymptotically_stable(ds["states"]).mean()),
-        "median_cost": float(np.median(ds["cost"])), "generation_s": round(seconds, 2),
+        "median_cost": float(np.median(ds["cost"])),
     }
+
+
+def generate_datasets(params, save: Callable[[str, dict], object], classes=CLASSES, data_dir: str = DATA_DIR,
+                      stream: int = 0) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
+    """Generate and ``save(relative_path, dataset)`` both splits of every class in ``classes``.
+
+    Returns the datasets ``{name: {split: ds}}``, the datasets table (:func:`dataset_row`) and its
+    timing table (``generation_s``: wall clock, s; a resumed dataset's is only the resumed part).
+    Resumable: completed CMA-ES chunks are kept in ``<output_root>/data/.partial/<data folder>/<name>_<split>/``
+    and that folder is removed only once the LAST dataset is saved, so that a rerun
+    after an interruption rebuilds the datasets saved before it from their chunks, not by CMA-ES again.
+    """
+    partial = Path(params.output_root) / PARTIAL / Path(data_dir).name
+    data, rows, timing = {}, [], []
+    for name in classes:
+        data[name] = {}
+        for split in SPLITS:
+            ds, seconds, draws = generate(params, name, split, stream, cache_dir=partial / f"{name}_{split}")
+            save(f"{data_dir}/{name}_{split}.npz", ds)
+            data[name][split] = ds
+            rows.append(dataset_row(name, split, ds, draws))
+            timing.append({"dataset": name, "split": split, "generation_s": round(seconds, 2)})
+    shutil.rmtree(partial, ignore_errors=True)
+    return data, pd.DataFrame(rows), pd.DataFrame(timing)
 
 
 def survival_study(params: CartpoleTrajectoriesParams, depth: int = 1) -> dict:

@@ -220,6 +220,8 @@ PLOTS: tuple[Plot, ...] = (
     Plot("r2_error_growth", "t_s",
          ("mlp_ade_m", "cnn_ade_m", "lstm_ade_m", "gcn_ade_m", "gat_ade_m", "constant_velocity_ade_m"),
          "R2: closed-loop error growth", "closed-loop time (s)", "ADE (m)"),
+    Plot("r1_mse_per_step", "t_s", ("mse_depth_0", "mse_depth_1", "mse_depth_3", "mse_depth_5"),
+         "R1: trajectory-based model test MSE per step (Figure 9)", "time (s)", "MSE (eq. 21, per step)"),
     Plot("r3_car_training_curves", "episode", ("car_straight_seed0", "car_curved_seed0"),
          "R3: car training (seed 0)", "episode", "scaled episode reward (50-episode moving average)"),
     Plot("r3_ship_training_curves", "episode", ("ship_straight_seed0", "ship_curved_seed0", "ship_straight_1s_seed0"),

@@ -16,13 +16,24 @@ with its own seed and initial state; each LQR trajectory from its own perturbed 
 (and the settings), never on ``n_workers`` or scheduling: runs are grouped in fixed chunks of
 ``chunk_size`` (stepped in lockstep, one batched rollout per generation) that are handed to worker
 processes.
+
+Resumability: with ``cache_dir``, :func:`generate_nn_dataset` saves each completed chunk there
+(atomically, by the worker that computed it) and reuses it on the next call. A chunk file is named
+after a hash of everything that determines it (depth, its run seeds, horizon, cartpole parameters,
+CMA-ES settings, the source of the modules that compute it, pycma's and NumPy's versions), and a
+reused chunk holds the very arrays a fresh search returns, so a resumed dataset is byte-identical
+to an uninterrupted one. Removing the cache once the dataset is saved is the caller's job.
 """
 from __future__ import annotations
 
 import concurrent.futures
+import hashlib
+import json
 import multiprocessing
+import sys
 from pathlib import Path
 
+import cma
 import numpy as np
 from tqdm.auto import tqdm
 
@@ -46,14 +57,39 @@ def run_seeds(seed: int, n: int) -> list[int]:
     return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence(int(seed)).spawn(n)]
 
 
-def _nn_chunk(depth: int, seeds: list[int], horizon: int, params: CartPoleParams, cmaes_kwargs: dict):
-    """Search the policies of one chunk, then roll each found policy out from its start (one batch)."""
+CHUNK_KEYS = ("theta", "initial_states", "states", "actions")
+# modules whose code decides a chunk's content: an edit between an interrupted run and its rerun
+# must not reuse chunks computed by the old code
+_CHUNK_CODE = ("reprolib.envs.cartpole", "reprolib.policies.cmaes", "reprolib.policies.nn", __name__)
+
+
+def _nn_chunk(depth: int, seeds: list[int], horizon: int, params: CartPoleParams, cmaes_kwargs: dict,
+              cache_file: Path | None = None):
+    """Search the policies of one chunk, then roll each found policy out from its start (one batch);
+    with ``cache_file``, save the chunk there as soon as it is done."""
     results = search_policies(depth, seeds, horizon=horizon, params=params, **cmaes_kwargs)
     theta = np.stack([r.theta for r in results])
     s0 = np.stack([r.s0 for r in results])
     with np.errstate(over="ignore", invalid="ignore"):
         states, actions = rollout(s0, make_policy(theta, depth), horizon, params)
+    if cache_file is not None:
+        write_npz(cache_file, dict(zip(CHUNK_KEYS, (theta, s0, states, actions))))
     return theta, s0, states, actions
+
+
+def chunk_file(cache_dir: Path | str, seed: int, k: int, chunk_args: tuple) -> Path:
+    """Cache file of chunk ``k`` of the dataset with seed ``seed``: ``chunk_args`` (the arguments of
+    :func:`_nn_chunk`), the code and the library versions hashed into its name (module docstring)."""
+    key = hashlib.sha256(json.dumps(chunk_args, sort_keys=True, default=repr).encode())
+    for module in _CHUNK_CODE:
+        key.update(Path(sys.modules[module].__file__).read_bytes())
+    key.update(f"cma {cma.__version__} numpy {np.__version__}".encode())
+    return Path(cache_dir) / f"seed{seed}_chunk{k:04d}_{key.hexdigest()[:16]}.npz"
+
+
+def _read_chunk(path: Path) -> tuple:
+    chunk = read_npz(path)
+    return tuple(chunk[k] for k in CHUNK_KEYS)
 
 
 def _run_chunks(fn, chunks, n_workers: int, desc: str, progress: bool):
@@ -81,11 +117,12 @@ def _run_chunks(fn, chunks, n_workers: int, desc: str, progress: bool):
 
 def generate_nn_dataset(depth: int, n: int, seed: int, n_workers: int = 2, horizon: int = 250,
                         params: CartPoleParams = CartPoleParams(), chunk_size: int = DEFAULT_CHUNK,
-                        progress: bool = True, **cmaes_kwargs) -> dict:
+                        progress: bool = True, cache_dir: Path | str | None = None, **cmaes_kwargs) -> dict:
     """``n`` trajectories of depth-``depth`` NN policies, each from its own CMA-ES run (module docstring).
 
     ``cmaes_kwargs`` go to :func:`~reprolib.policies.cmaes.search_policies` (objective, popsize,
     max_iter, sigma0, s0_scale, cma_options); ``horizon`` is both the search and the stored horizon.
+    ``cache_dir``: where completed chunks are saved and reused from (resumability, module docstring).
     """
     if depth not in DEPTHS:
         raise ValueError(f"unknown depth {depth!r}; allowed: {', '.join(map(str, DEPTHS))}")
@@ -96,7 +133,12 @@ def generate_nn_dataset(depth: int, n: int, seed: int, n_workers: int = 2, horiz
             raise ValueError(f"{key!r} is set by generate_nn_dataset, not through cmaes_kwargs")
     seeds = run_seeds(seed, n)
     chunks = [(depth, seeds[i:i + chunk_size], horizon, params, cmaes_kwargs) for i in range(0, n, chunk_size)]
-    parts = _run_chunks(_nn_chunk, chunks, n_workers, f"CMA-ES depth {depth}", progress)
+    files = [None if cache_dir is None else chunk_file(cache_dir, seed, k, args) for k, args in enumerate(chunks)]
+    parts = [None if f is None or not f.exists() else _read_chunk(f) for f in files]
+    todo = [k for k, part in enumerate(parts) if part is None]
+    done = _run_chunks(_nn_chunk, [chunks[k] + (files[k],) for k in todo], n_workers, f"CMA-ES depth {depth}", progress)
+    for k, part in zip(todo, done):
+        parts[k] = part
     P = n_params(depth)
     if not parts:
         theta, s0 = np.empty((0, P)), np.empty((0, 4))
