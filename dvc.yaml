@@ -698,6 +698,7 @@ stages:
     - src/reprolib/pipeline/stages.py
     - data/paper_values
     - data/claims/registry.csv
+    - data/claims/beyond.csv
     - reports/tables/r1_fig04_poles_zeros.csv
     - reports/tables/r1_fig05a_lqr_states.csv
     - reports/figures/r1_fig04a_poles_open_loop.png
@@ -844,7 +845,11 @@ stages:
     - reports/benchmarks/lane_surrogate_speed.json
     outs:
     - reports/README.md: {cache: false}
+    - reports/r1.md: {cache: false}
+    - reports/r2.md: {cache: false}
+    - reports/r3.md: {cache: false}
     - reports/claims.csv: {cache: false}
+    - reports/figures/summary_verdicts.png: {cache: false}
     metrics:
     - reports/metrics/report.json: {cache: false}
 plots:

@@ -1,15 +1,17 @@
 """Claim verdicts follow from metrics and rules; the report puts paper beside ours."""
+import ast
 import json
 
 import pandas as pd
 import pytest
 
-from reprolib.pipeline.claims import REGISTRY_COLUMNS, VERDICTS, ClaimError, evaluate_claims, load_registry
+from reprolib.pipeline.claims import (KINDS, REGISTRY_COLUMNS, VERDICTS, ClaimError, _load_metrics, evaluate_claims,
+                                     load_registry)
 from reprolib.pipeline.report import build_report, paper_beside_ours
 
 
 def registry(rows):
-    return pd.DataFrame([{c: r.get(c, "") for c in REGISTRY_COLUMNS} for r in rows])
+    return pd.DataFrame([{c: r.get(c, "finding" if c == "kind" else "") for c in REGISTRY_COLUMNS} for r in rows])
 
 
 @pytest.fixture
@@ -58,6 +60,43 @@ def test_shipped_registry_is_well_formed(root):
     assert set(reg.report) == {"R1", "R2", "R3"}
     assert all(reg.metric.map(str.isidentifier))
     assert all(reg.rule[reg.results != ""] != ""), "a claim bound to results needs a rule"
+    assert set(reg.kind) == set(KINDS)
+
+
+def _names(rule: str) -> set[str]:
+    return {n.id for n in ast.walk(ast.parse(rule, mode="eval")) if isinstance(n, ast.Name)} - {"abs", "min", "max",
+                                                                                               "log10", "isfinite"}
+
+
+@pytest.mark.parametrize("path", ["data/claims/registry.csv", "data/claims/beyond.csv"])
+def test_every_rule_can_decide_and_reads_metrics_its_results_file_has(root, path):
+    """No rule is a constant (it could never change its verdict), and every name a rule or metric uses is
+    in the committed results file (stage metrics plus its timing twin) it points to."""
+    rows = pd.read_csv(root / path, dtype=str, keep_default_na=False)
+    for row in rows[rows.results != ""].itertuples():
+        for rule in filter(None, (row.rule, getattr(row, "partly_rule", ""))):
+            assert _names(rule), f"{row.id}: rule {rule!r} is a constant"
+        results = root / "reports/metrics" / f"{row.results}.json"
+        if not results.exists():
+            continue        # a stage that has not run yet: its claims read "not yet run"
+        available = set(_load_metrics(results))
+        timing = results.with_name(f"{row.results}_timing.json")
+        if timing.exists():
+            available |= set(_load_metrics(timing))
+        used = {row.metric} | set().union(*(_names(r) for r in (row.rule, getattr(row, "partly_rule", "")) if r))
+        assert used <= available, f"{row.id}: {sorted(used - available)} not in {results.name} (or its timing twin)"
+
+
+def test_registry_refuses_unknown_kinds_and_unexplained_setup_claims(tmp_path):
+    good = registry([dict(id="A", report="R1", kind="setup", kind_reason="configuration")])
+    good.to_csv(tmp_path / "ok.csv", index=False)
+    assert load_registry(tmp_path / "ok.csv").kind.tolist() == ["setup"]
+    registry([dict(id="A", kind="obvious")]).to_csv(tmp_path / "kind.csv", index=False)
+    with pytest.raises(ClaimError, match=r"claims \['A'\] have an unknown kind; allowed: finding, setup"):
+        load_registry(tmp_path / "kind.csv")
+    registry([dict(id="B", kind="setup")]).to_csv(tmp_path / "reason.csv", index=False)
+    with pytest.raises(ClaimError, match="without a kind_reason"):
+        load_registry(tmp_path / "reason.csv")
 
 
 def test_registry_refuses_duplicates_and_missing_columns(tmp_path):
@@ -92,10 +131,25 @@ def test_build_report_reads_only_artifacts(tmp_path, root):
     (tmp_path / "reports/tables").mkdir(parents=True)
     (tmp_path / "reports/tables/r1_t.csv").write_text("k,v\na,1.5\n")
     (tmp_path / "reports/metrics").mkdir()
-    (tmp_path / "reports/metrics/s.json").write_text('{"v": 1.5}')
-    registry([dict(id="R1-01", report="R1", claim="v is small", metric="v", results="s", rule="v < 2")]).to_csv(
-        tmp_path / "data/claims/registry.csv", index=False)
-    text = build_report(tmp_path)
-    assert "| k   | v (paper)   | v (ours)    |" in text and "| b   | 2           | not yet run |" in text
-    assert "reproduced" in text and (tmp_path / "reports/claims.csv").exists()
-    assert json.loads((tmp_path / "reports/metrics/report.json").read_text())["claims_reproduced"] == 1
+    (tmp_path / "reports/metrics/s.json").write_text('{"v": 1.5, "w": 30.0}')
+    registry([
+        dict(id="R1-01", report="R1", claim="v is small", metric="v", results="s", rule="v < 2", paper_value="1",
+             evidence="table:r1_t"),
+        dict(id="R1-02", report="R1", claim="w is 3", metric="w", results="s", rule="w < 4", partly_rule="w < 40",
+             paper_value="3"),
+        dict(id="R1-03", report="R1", claim="the track fits", kind="setup", kind_reason="fitted"),
+        dict(id="R2-01", report="R2", claim="later", issue="15"),
+    ]).to_csv(tmp_path / "data/claims/registry.csv", index=False)
+    (tmp_path / "data/claims/beyond.csv").write_text(
+        "id,report,finding,metric,results,rule,evidence\nB1-01,R1,v is below w,v,s,v < w,table:r1_t\n")
+    summary = build_report(tmp_path)
+    page = (tmp_path / "reports/r1.md").read_text()
+    assert "| k   | v (paper)   | v (ours)    |" in page and "| b   | 2           | not yet run |" in page
+    assert "[R1-02](r1.md#r1-02)" in summary and "10x" in summary and "unexplained" in summary   # discrepancy
+    assert "| B1-01 | R1: v is below w | 1.5" in summary and "holds" in summary
+    assert "[R2-01](r2.md#r2-01)" in summary and "R2 part 2" in summary                       # not built yet
+    assert "Supports [R1-01](#r1-01)." in page and '<a id="r1-01"></a>R1-01' in page
+    assert (tmp_path / "reports/figures/summary_verdicts.png").read_bytes()[:4] == b"\x89PNG"
+    counts = json.loads((tmp_path / "reports/metrics/report.json").read_text())
+    assert counts["findings_reproduced"] == 1 and counts["findings_partly"] == 1 and counts["claims_setup"] == 1
+    assert (tmp_path / "reports/claims.csv").exists()

@@ -45,9 +45,22 @@ def _project_files() -> list[str]:
     return [f for f in listed if f and (ROOT / f).is_file()]
 
 
+_FAILED: list[str] = []
+
+
 @pytest.fixture(scope="module")
 def repo(tmp_path_factory) -> Path:
-    repo = tmp_path_factory.mktemp("quick") / "repo"
+    """The copy after the quick profile ran (once: pytest would rerun a failed module fixture per test)."""
+    if _FAILED:
+        pytest.fail(f"the quick pipeline failed (see the first error): {_FAILED[0]}")
+    try:
+        return _quick_run(tmp_path_factory.mktemp("quick") / "repo")
+    except AssertionError as err:
+        _FAILED.append(str(err).splitlines()[0][:200])
+        raise
+
+
+def _quick_run(repo: Path) -> Path:
     for rel in _project_files():
         (repo / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(ROOT / rel, repo / rel)

@@ -2,7 +2,14 @@
 
 The registry ``data/claims/registry.csv`` holds one row per claim:
 
-``id, report, section, claim, metric, paper_value, results, rule, partly_rule, issue``
+``id, report, section, claim, metric, paper_value, results, rule, partly_rule, kind, kind_reason,
+contradiction, evidence, issue``
+
+``kind`` is ``finding`` (a result the report claims), ``setup`` (holds by construction or configuration:
+a track fitted to a table, a hyperparameter set to the report's) or ``not applicable`` (a property our
+stand-ins cannot have), with a one-line ``kind_reason``; ``contradiction`` says where the report
+contradicts itself on the claim; ``evidence`` names the tables and figures that show it
+(``table:<name>;figure:<name>``).
 
 ``results`` names a stage's metrics file ``reports/metrics/<results>.json``; its wall-clock twin
 ``<results>_timing.json`` (``Run.timings``), if present, is read with it (the two share no name), so a
@@ -21,13 +28,16 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import pandas as pd
 from simpleeval import EvalWithCompoundTypes
 
 VERDICTS = ("reproduced", "partly", "not reproduced", "not yet run")
-REGISTRY_COLUMNS = ["id", "report", "section", "claim", "metric", "paper_value", "results", "rule", "partly_rule", "issue"]
+KINDS = ("finding", "setup", "not applicable")
+REGISTRY_COLUMNS = ["id", "report", "section", "claim", "metric", "paper_value", "results", "rule", "partly_rule",
+                    "kind", "kind_reason", "contradiction", "evidence", "issue"]
 _FUNCTIONS = {"abs": abs, "min": min, "max": max, "log10": math.log10, "isfinite": math.isfinite}
 
 
@@ -43,13 +53,22 @@ def load_registry(path: Path | str) -> pd.DataFrame:
     duplicated = reg["id"][reg["id"].duplicated()].tolist()
     if duplicated:
         raise ClaimError(f"{path}: duplicated claim ids {duplicated}")
+    bad = reg.loc[~reg["kind"].isin(KINDS), "id"].tolist()
+    if bad:
+        raise ClaimError(f"{path}: claims {bad} have an unknown kind; allowed: {', '.join(KINDS)}")
+    unexplained = reg.loc[(reg["kind"] != "finding") & (reg["kind_reason"] == ""), "id"].tolist()
+    if unexplained:
+        raise ClaimError(f"{path}: claims {unexplained} are setup / not applicable without a kind_reason")
     return reg[REGISTRY_COLUMNS]
 
 
 def _load_metrics(path: Path) -> dict:
     values = json.loads(path.read_text())
     # non-finite numbers are stored as strings by artifacts.write_json
-    return {k: float(v) if v in ("inf", "-inf", "nan") else v for k, v in values.items()}
+    values = {k: float(v) if v in ("inf", "-inf", "nan") else v for k, v in values.items()}
+    # a rule can only name identifiers: "actor_lr_1e-4_collapsed" is also readable as "actor_lr_1e_4_collapsed"
+    aliases = {re.sub(r"\W", "_", k): v for k, v in values.items() if re.sub(r"\W", "_", k) not in values}
+    return {**values, **aliases}
 
 
 def evaluate_rule(rule: str, names: dict, claim_id: str = "?") -> bool:
@@ -92,4 +111,5 @@ def evaluate_claims(registry: pd.DataFrame, metrics_dir: Path | str) -> pd.DataF
     out = registry.copy()
     out["our_value"] = [ours for _, ours in results]
     out["verdict"] = [v for v, _ in results]
-    return out[["id", "report", "section", "claim", "metric", "paper_value", "our_value", "verdict", "rule", "partly_rule", "results", "issue"]]
+    return out[["id", "report", "section", "claim", "kind", "metric", "paper_value", "our_value", "verdict", "rule",
+                "partly_rule", "results", "kind_reason", "contradiction", "evidence", "issue"]]

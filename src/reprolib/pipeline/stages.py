@@ -229,8 +229,9 @@ PLOTS: tuple[Plot, ...] = (
 )
 
 REPORT_SOURCE = "src/reprolib/pipeline/report.py"
-REPORT_INPUTS = ("data/claims/registry.csv", "data/paper_values")
-REPORT_OUTPUTS = ("reports/README.md", "reports/claims.csv")
+REPORT_INPUTS = ("data/claims/registry.csv", "data/claims/beyond.csv", "data/paper_values")
+REPORT_OUTPUTS = ("reports/README.md", "reports/r1.md", "reports/r2.md", "reports/r3.md", "reports/claims.csv",
+                  "reports/figures/summary_verdicts.png")
 REPORT_METRICS = "reports/metrics/report.json"
 
 
