@@ -91,3 +91,21 @@ def test_write_npz_is_byte_stable_and_loadable(tmp_path, monkeypatch):
         np.testing.assert_array_equal(z["a"], arrays["a"])
         assert z["names"].tolist() == ["x", "y"] and z["k"] == 3
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_figures_of_other_than_paper_parameters_say_so_in_their_title(tmp_path):
+    import yaml
+
+    from reprolib.pipeline.artifacts import profile_label
+    from reprolib.pipeline.provenance import PROJECT_ROOT
+
+    paper = yaml.safe_load((PROJECT_ROOT / "params.yaml").read_text())["r1_10_cartpole_lqr"]
+    quick = {**paper, **yaml.safe_load((PROJECT_ROOT / "params-quick.yaml").read_text())["r1_10_cartpole_lqr"]}
+    assert profile_label("r1_10_cartpole_lqr", paper) == ""
+    assert profile_label("r1_10_cartpole_lqr", quick) == "quick profile"
+    assert profile_label("r1_10_cartpole_lqr", {**paper, "n_rollouts": 3}) == "not the paper profile"
+    run = Run("notebooks/r1/10_cartpole_lqr.ipynb", quick, seed=0, root=tmp_path)
+    fig, ax = plt.subplots()
+    fig.suptitle("Figure 4a")
+    run.figure(fig, "r1_fig99_quick", caption="c")
+    assert fig.get_suptitle() == "Figure 4a  [quick profile]"

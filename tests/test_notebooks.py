@@ -55,3 +55,14 @@ def test_bad_parameter_stops_the_notebook_before_any_output(tmp_path):
                             kernel_name="python3", cwd=str(ROOT), progress_bar=False)
     assert "n_rollouts" in str(err.value) and "greater than 0" in str(err.value)
     assert not (tmp_path / "root").exists()
+
+
+@pytest.mark.parametrize("notebook", NOTEBOOKS)
+def test_first_cell_names_the_notebooks_that_must_run_before(notebook):
+    from reprolib.pipeline.stages import prerequisites
+
+    nb = json.loads((ROOT / notebook).read_text())
+    first = "".join(nb["cells"][0]["source"])
+    assert nb["cells"][0]["cell_type"] == "markdown" and "**Run first**" in first
+    for needed in prerequisites(stage_of_notebook(notebook)):
+        assert needed in first, f"{notebook}'s first cell must say that {needed} runs before it"

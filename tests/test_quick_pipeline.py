@@ -27,14 +27,16 @@ DETERMINISM_STAGES = ("r1_10_cartpole_lqr", "r2_10_lane_dataset", "r3_60_a3c_sta
 pytestmark = pytest.mark.pipeline
 
 
-def _env() -> dict:
+def _env(repo: Path) -> dict:
+    """This interpreter's tools, and the copy's own ``src`` ahead of the installed (editable) reprolib."""
     env = dict(os.environ, OMP_NUM_THREADS="1", MPLBACKEND="Agg", PYDEVD_DISABLE_FILE_VALIDATION="1")
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(repo / "src"), env.get("PYTHONPATH", "")]))
     return env
 
 
 def _run(repo: Path, *args: str) -> subprocess.CompletedProcess:
-    result = subprocess.run(args, cwd=repo, env=_env(), capture_output=True, text=True)
+    result = subprocess.run(args, cwd=repo, env=_env(repo), capture_output=True, text=True)
     assert result.returncode == 0, f"{' '.join(args)} failed:\n{result.stdout[-4000:]}\n{result.stderr[-4000:]}"
     return result
 
@@ -96,10 +98,12 @@ def test_quick_profile_writes_every_declared_output_with_provenance(repo):
                 assert prov["notebook"] == s.notebook and "seed" in prov, path
 
 
-def test_quick_parameters_reach_the_notebooks(repo):
+def test_quick_parameters_reach_the_notebooks_and_run_the_copys_code(repo):
     prov = json.loads((repo / "reports/metrics/r1_10_cartpole_lqr.json.prov.json").read_text())
     assert prov["parameters"]["n_rollouts"] == yaml.safe_load((repo / "params-quick.yaml").read_text())[
         "r1_10_cartpole_lqr"]["n_rollouts"]
+    head = _run(repo, "git", "rev-parse", "HEAD").stdout.strip()
+    assert prov["git"]["commit"] == head, "the notebooks imported another checkout's reprolib"
 
 
 def test_nothing_left_to_reproduce(repo):
@@ -116,12 +120,18 @@ def test_forced_rerun_of_one_stage_per_report_is_byte_identical(repo):
     assert not changed, f"result artifacts changed on a rerun with the same seed: {changed}"
 
 
+def _changed(repo: Path) -> set[str]:
+    return set(json.loads(_run(repo, "dvc", "status", "--json").stdout or "{}"))
+
+
 def test_editing_r3_figure_helpers_reruns_no_r1_or_r2_stage(repo):
     helper = repo / "src/reprolib/plotting/r3.py"
     original = helper.read_text()
+    before = _changed(repo)     # the report: the forced reruns above rewrote timing files
     try:
         helper.write_text(original + "\n\ndef _edited():\n    return None\n")
-        changed = set(json.loads(_run(repo, "dvc", "status", "--json").stdout or "{}"))
+        changed = _changed(repo) - before
     finally:
         helper.write_text(original)
     assert changed and all(name.startswith("r3_") for name in changed), changed
+    assert not before - {"report"}, f"a rerun with the same seed changed the inputs of {sorted(before)}"

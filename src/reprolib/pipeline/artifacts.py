@@ -17,6 +17,7 @@ same seed gives byte-identical files.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -25,10 +26,11 @@ from typing import Sequence
 
 import numpy as np
 import pandas as pd
+import yaml
 
 from .atomic import atomic_path
 from .npz import write_npz
-from .provenance import provenance_record
+from .provenance import PROJECT_ROOT, provenance_record
 
 __all__ = ["Run", "atomic_path", "write_json", "write_npz", "write_text"]
 
@@ -65,6 +67,31 @@ def _finite_or_str(value):
 def write_json(path: Path | str, obj) -> Path:
     text = json.dumps(_finite_or_str(obj), indent=2, sort_keys=True, default=_json_default) + "\n"
     return write_text(path, text)
+
+
+def _profile(path: str) -> dict:
+    """A params file as committed (``git show HEAD:<path>``), else as on disk; {} if neither exists."""
+    import subprocess
+
+    shown = subprocess.run(["git", "show", f"HEAD:{path}"], cwd=PROJECT_ROOT, capture_output=True, text=True)
+    if shown.returncode == 0:
+        return yaml.safe_load(shown.stdout) or {}
+    file = PROJECT_ROOT / path
+    return (yaml.safe_load(file.read_text()) or {}) if file.exists() else {}
+
+
+def profile_label(stage: str, params) -> str:
+    """"" for the paper-scale parameters of ``stage`` (committed ``params.yaml``), "quick profile" for
+    those with ``params-quick.yaml`` applied, else "not the paper profile"."""
+    values = dataclasses.asdict(params) if dataclasses.is_dataclass(params) else dict(params or {})
+    paper = _profile("params.yaml").get(stage)
+    if not paper:
+        return ""
+    ours = json.loads(json.dumps({k: values.get(k) for k in paper}, default=str))   # tuples -> lists
+    if ours == paper:
+        return ""
+    quick = {**paper, **(_profile("params-quick.yaml").get(stage) or {})}
+    return "quick profile" if ours == quick else "not the paper profile"
 
 
 def stage_name(notebook: str | Path) -> str:
@@ -106,7 +133,13 @@ class Run:
         return self.stamp(csv, caption=caption)
 
     def figure(self, fig, name: str, caption: str) -> Path:
-        """Write ``reports/figures/<name>.png`` (named after the paper figure it reproduces)."""
+        """Write ``reports/figures/<name>.png`` (named after the paper figure it reproduces). A figure made
+        with other parameters than the paper profile carries the :func:`profile_label` in its title, so a
+        quick figure is never mistaken for a paper-scale one."""
+        label = profile_label(self.name, self.params)
+        if label:
+            title = fig.get_suptitle()
+            fig.suptitle(f"{title}  [{label}]" if title else f"[{label}]")
         png = self.path(f"{FIGURES}/{name}.png")
         with atomic_path(png) as tmp:
             fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None})

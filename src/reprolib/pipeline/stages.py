@@ -250,6 +250,13 @@ def stage_of_notebook(notebook: str) -> Stage:
     return matches[0]
 
 
+def prerequisites(s: Stage) -> list[str]:
+    """The notebooks whose outputs ``s`` reads: they must run first, into the same ``output_root``."""
+    producers = {p: other for other in STAGES for p in list(other.data) + other.report_outputs}
+    needed = [producers[i].notebook for i in s.inputs if i in producers and producers[i].notebook]
+    return list(dict.fromkeys(needed))
+
+
 def code_deps(sources, root: Path = PROJECT_ROOT) -> list[str]:
     """The source files themselves, their ``src/reprolib`` closure and the committed inputs they name."""
     closure = source_closure(*sources, root=root)
