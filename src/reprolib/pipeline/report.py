@@ -37,6 +37,11 @@ ISSUES = {"11": "R3 fidelity: declared A3C variants", "12": "R1 fidelity: protoc
 VERDICT_COLORS = {"reproduced": "#2e7d32", "partly": "#f9a825", "not reproduced": "#c62828",
                   "not yet run": "#9e9e9e"}
 SUMMARY_FIGURE = "summary_verdicts"
+#: R3's per-run diagnosis (stage r3_40): each A3C run, whether it reached the 0.8 level and collapsed.
+RUN_DIAGNOSIS = "r3_a3c_run_diagnosis"
+#: metric-name prefixes of r3_40 that stand for a run of the diagnosis table
+RUN_ALIASES = {"car_scratch": "car_straight", "ship_scratch": "ship_straight", "finetune": "car_finetune",
+               "finetuned": "car_finetune", "zero_shot": "ship_straight", "car_trained": "car_straight"}
 MAX_INLINE_ROWS = 30
 
 PREAMBLE = """# Reproduction report
@@ -87,6 +92,36 @@ def stage_costs(root: Path | str = ".") -> pd.DataFrame:
         rows.append({"stage": s.name, "minutes": "-" if wall is None else f"{wall / 60:.1f}",
                      "timed": "yes" if s.timed else ""})
     return pd.DataFrame(rows)
+
+
+def flagged_runs(root: Path) -> dict[str, list[str]]:
+    """run -> its flagged seeds ("seed 2: did not reach 0.8", "seed 0: collapsed"), from R3's run diagnosis."""
+    path = root / TABLES / f"{RUN_DIAGNOSIS}.csv"
+    if not path.exists():
+        return {}
+    flags: dict[str, list[str]] = {}
+    for _, row in _read(path).iterrows():
+        problems = [p for p, bad in (("collapsed", row.get("collapsed") == "True"),
+                                     ("did not reach 0.8", row.get("episodes_to_0.8") == "")) if bad]
+        if problems:
+            flags.setdefault(row.run, []).append(f"{row.run} seed {row.seed}: {' and '.join(problems)}")
+    return flags
+
+
+def run_flags(claim, flagged: dict[str, list[str]]) -> str:
+    """The flagged A3C runs a claim's metric or rules read (by the run names their metric names start with)."""
+    names = set()
+    for text in (claim.metric, claim.rule, claim.partly_rule):
+        names |= {w for w in text.replace("(", " ").replace(")", " ").split() if w.isidentifier()}
+    hits = []
+    for name in sorted(names):
+        for alias, run in RUN_ALIASES.items():
+            if name == alias or name.startswith(alias + "_"):
+                name = run + name[len(alias):]
+        runs = [r for r in flagged if name == r or name.startswith(r + "_")]
+        if runs:
+            hits += flagged[max(runs, key=len)]
+    return "; ".join(dict.fromkeys(hits))
 
 
 def verdict_counts(claims: pd.DataFrame) -> pd.DataFrame:
@@ -208,7 +243,9 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
             "id": [f'<a id="{i.lower()}"></a>{i}' for i in rows.id], "section": rows.section, "claim": rows.claim,
             "paper": rows.paper_value, "ours": rows.our_value.map(_short), "verdict": rows.verdict,
             "evidence": rows.evidence.map(_evidence_links),
-            "note": [" ".join(filter(None, (r.kind_reason, r.contradiction))) for r in rows.itertuples()],
+            "note": [" ".join(filter(None, (r.kind_reason, r.contradiction,
+                                            f"Rests on flagged runs: {r.rests_on_flagged_runs}."
+                                            if r.rests_on_flagged_runs else ""))) for r in rows.itertuples()],
             "rule": rows.rule})
         out += [_md(shown), ""]
     out += ["## Findings beyond the report", ""]
@@ -282,6 +319,9 @@ def summary_page(root: Path, claims: pd.DataFrame, beyond: pd.DataFrame, counts:
 def build_report(root: Path | str = ".") -> str:
     root = Path(root)
     claims = evaluate_claims(load_registry(root / "data/claims/registry.csv"), root / METRICS)
+    flagged = flagged_runs(root)
+    claims["rests_on_flagged_runs"] = [run_flags(c, flagged) if c.results.startswith("r3_") else ""
+                                       for c in claims.itertuples()]
     beyond = evaluate_beyond(root / "data/claims/beyond.csv", root / METRICS)
     with atomic_path(root / "reports/claims.csv") as tmp:
         claims.to_csv(tmp, index=False, lineterminator="\n")
