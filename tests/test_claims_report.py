@@ -153,3 +153,19 @@ def test_build_report_reads_only_artifacts(tmp_path, root):
     counts = json.loads((tmp_path / "reports/metrics/report.json").read_text())
     assert counts["findings_reproduced"] == 1 and counts["findings_partly"] == 1 and counts["claims_setup"] == 1
     assert (tmp_path / "reports/claims.csv").exists()
+
+
+def test_r3_claims_name_the_flagged_runs_they_rest_on(tmp_path):
+    from reprolib.pipeline.report import flagged_runs, run_flags
+
+    (tmp_path / "reports/tables").mkdir(parents=True)
+    (tmp_path / "reports/tables/r3_a3c_run_diagnosis.csv").write_text(
+        "run,seed,episodes,plateau,episodes_to_0.8,collapsed\n"
+        "car_straight,0,600,0.9,53,False\ncar_straight,2,600,0.1,,False\n"
+        "ship_straight,0,600,0.3,,True\nship_straight_1s,0,600,0.9,80,False\n")
+    flagged = flagged_runs(tmp_path)
+    assert flagged == {"car_straight": ["car_straight seed 2: did not reach 0.8"],
+                       "ship_straight": ["ship_straight seed 0: collapsed and did not reach 0.8"], "ship_straight_1s": []}
+    claim = pd.Series({"metric": "car_scratch_episodes_to_converge", "rule": "ship_straight_1s_plateau > 0.5",
+                       "partly_rule": ""})
+    assert run_flags(claim, flagged) == "car_straight seed 2: did not reach 0.8"   # alias; 1s is another run

@@ -95,7 +95,7 @@ def stage_costs(root: Path | str = ".") -> pd.DataFrame:
 
 
 def flagged_runs(root: Path) -> dict[str, list[str]]:
-    """run -> its flagged seeds ("seed 2: did not reach 0.8", "seed 0: collapsed"), from R3's run diagnosis."""
+    """Every run of R3's run diagnosis -> its flagged seeds ("... seed 2: did not reach 0.8"; [] if none)."""
     path = root / TABLES / f"{RUN_DIAGNOSIS}.csv"
     if not path.exists():
         return {}
@@ -103,8 +103,9 @@ def flagged_runs(root: Path) -> dict[str, list[str]]:
     for _, row in _read(path).iterrows():
         problems = [p for p, bad in (("collapsed", row.get("collapsed") == "True"),
                                      ("did not reach 0.8", row.get("episodes_to_0.8") == "")) if bad]
+        flags.setdefault(row.run, [])
         if problems:
-            flags.setdefault(row.run, []).append(f"{row.run} seed {row.seed}: {' and '.join(problems)}")
+            flags[row.run].append(f"{row.run} seed {row.seed}: {' and '.join(problems)}")
     return flags
 
 
