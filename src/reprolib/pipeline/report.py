@@ -159,10 +159,14 @@ def _link(claim) -> str:
     return f"[{claim.id}]({claim.report.lower()}.md#{claim.id.lower()})"
 
 
+def _evidence(evidence: str) -> list[tuple[str, str]]:
+    """``"table:a;figure:b"`` -> ``[("table", "a"), ("figure", "b")]``."""
+    return [item.strip().partition(":")[::2] for item in evidence.split(";") if item.strip()]
+
+
 def _evidence_links(evidence: str) -> str:
     links = []
-    for item in filter(None, (e.strip() for e in evidence.split(";"))):
-        kind, _, name = item.partition(":")
+    for kind, name in _evidence(evidence):
         if kind == "table":
             links.append(f"[{name}](tables/{name}.md)")
         elif kind == "figure":
@@ -215,8 +219,8 @@ def _figure_claims(claims: pd.DataFrame) -> dict[str, list[str]]:
     """figure or table name -> the claim ids whose evidence names it."""
     supports: dict[str, list[str]] = {}
     for _, c in claims.iterrows():
-        for item in filter(None, (e.strip() for e in c.evidence.split(";"))):
-            supports.setdefault(item.partition(":")[2], []).append(c.id)
+        for _, name in _evidence(c.evidence):
+            supports.setdefault(name, []).append(c.id)
     return supports
 
 

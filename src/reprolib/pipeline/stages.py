@@ -24,11 +24,11 @@ from pathlib import Path
 
 import yaml
 
+from .artifacts import BENCHMARKS, FIGURES, METRICS, TABLES
 from .deps import module_file, source_closure, source_text
 from .provenance import PROJECT_ROOT
 
 RUNNER = "src/reprolib/pipeline/run_notebook.py"
-TABLES, FIGURES, METRICS, BENCHMARKS = "reports/tables", "reports/figures", "reports/metrics", "reports/benchmarks"
 #: Committed inputs under data/ that a stage depends on when its code names them.
 COMMITTED_INPUTS = ("data/paper_values",)
 
