@@ -330,6 +330,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
     - src/reprolib/rl/toy.py
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
@@ -378,6 +379,7 @@ stages:
     - src/reprolib/plotting/r3.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
     - src/reprolib/rl/toy.py
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
@@ -428,6 +430,7 @@ stages:
     - src/reprolib/plotting/r3.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
     - src/reprolib/rl/toy.py
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
@@ -472,6 +475,7 @@ stages:
     - src/reprolib/envs/path_following.py
     - src/reprolib/envs/registry.py
     - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r3_a3c_stability.py
     - src/reprolib/experiments/r3_path_following.py
     - src/reprolib/experiments/r3_results.py
     - src/reprolib/paths.py
@@ -485,16 +489,13 @@ stages:
     - src/reprolib/plotting/r3.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
     - src/reprolib/rl/toy.py
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     - data/r3/ship_straight
     - data/r3/car_straight
     - data/r3/car_curved
-    - data/r3/ship_curved
-    - data/r3/ship_straight_1s
-    - data/r3/ship_straight_narrow
-    - data/r3/ship_straight_uniform
     params:
     - r3_40_transfer_and_timing
     outs:
@@ -505,8 +506,6 @@ stages:
     - reports/tables/r3_transfer_performance.md: {cache: false}
     - reports/tables/r3_results_facts.csv: {cache: false}
     - reports/tables/r3_results_facts.md: {cache: false}
-    - reports/tables/r3_a3c_run_diagnosis.csv: {cache: false}
-    - reports/tables/r3_a3c_run_diagnosis.md: {cache: false}
     - reports/tables/r3_transfer_training_timing.csv: {cache: false}
     - reports/tables/r3_transfer_training_timing.md: {cache: false}
     - reports/tables/r3_results_facts_timing.csv: {cache: false}
@@ -547,6 +546,7 @@ stages:
     - src/reprolib/plotting/r3.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
     - src/reprolib/rl/toy.py
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
@@ -557,6 +557,8 @@ stages:
     outs:
     - data/r3/car_straight_beta01
     - data/r3/ship_curved_beta04
+    - data/r3/car_straight_beta01_per_s
+    - data/r3/ship_curved_beta04_per_s
     - reports/tables/r3_penalty_training.csv: {cache: false}
     - reports/tables/r3_penalty_training.md: {cache: false}
     - reports/tables/r3_penalty_performance.csv: {cache: false}
@@ -565,6 +567,7 @@ stages:
     - reports/tables/r3_penalty_training_timing.md: {cache: false}
     - reports/figures/r3_fig34_steering_penalty_car.png: {cache: false}
     - reports/figures/r3_fig35_penalty_circling_ship.png: {cache: false}
+    - reports/figures/r3_fig35_penalty_circling_ship_per_s.png: {cache: false}
     - reports/metrics/r3_50_steering_penalty.json: {cache: false}
     - reports/metrics/r3_50_steering_penalty_timing.json: {cache: false}
     metrics:
@@ -596,6 +599,7 @@ stages:
     - src/reprolib/plotting/r3.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
     - src/reprolib/rl/toy.py
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
@@ -614,6 +618,341 @@ stages:
     - reports/metrics/r3_60_a3c_stability_timing.json: {cache: false}
     metrics:
     - reports/metrics/r3_60_a3c_stability_headline.json: {cache: false}
+  r3_60_a3c_stability_car:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r3/60_a3c_stability.ipynb r3_60_a3c_stability_car
+    deps:
+    - notebooks/r3/60_a3c_stability.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/assets/ackermann_car.urdf
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/car.py
+    - src/reprolib/envs/mariner.py
+    - src/reprolib/envs/path_following.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r3_a3c_stability.py
+    - src/reprolib/experiments/r3_path_following.py
+    - src/reprolib/experiments/r3_results.py
+    - src/reprolib/paths.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/r3.py
+    - src/reprolib/rl/__init__.py
+    - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
+    - src/reprolib/rl/toy.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    params:
+    - r3_60_a3c_stability_car
+    outs:
+    - data/r3/a3c_stability_car
+    - reports/tables/r3_a3c_stability_runs_car.csv: {cache: false}
+    - reports/tables/r3_a3c_stability_runs_car.md: {cache: false}
+    - reports/tables/r3_a3c_stability_car.csv: {cache: false}
+    - reports/tables/r3_a3c_stability_car.md: {cache: false}
+    - reports/tables/r3_a3c_stability_runs_timing_car.csv: {cache: false}
+    - reports/tables/r3_a3c_stability_runs_timing_car.md: {cache: false}
+    - reports/figures/r3_a3c_stability_curves_car.png: {cache: false}
+    - reports/metrics/r3_60_a3c_stability_car.json: {cache: false}
+    - reports/metrics/r3_60_a3c_stability_car_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r3_60_a3c_stability_car_headline.json: {cache: false}
+  r3_20_car_from_scratch_lr1e4:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r3/20_car_from_scratch.ipynb r3_20_car_from_scratch_lr1e4
+    deps:
+    - notebooks/r3/20_car_from_scratch.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/assets/ackermann_car.urdf
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/car.py
+    - src/reprolib/envs/mariner.py
+    - src/reprolib/envs/path_following.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r3_path_following.py
+    - src/reprolib/paths.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/r3.py
+    - src/reprolib/rl/__init__.py
+    - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
+    - src/reprolib/rl/toy.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    params:
+    - r3_20_car_from_scratch_lr1e4
+    outs:
+    - data/r3/actor_lr_1e-4/car_straight
+    - data/r3/actor_lr_1e-4/car_curved
+    - reports/tables/r3_car_training_lr1e4.csv: {cache: false}
+    - reports/tables/r3_car_training_lr1e4.md: {cache: false}
+    - reports/tables/r3_car_performance_lr1e4.csv: {cache: false}
+    - reports/tables/r3_car_performance_lr1e4.md: {cache: false}
+    - reports/tables/r3_car_training_curves_lr1e4.csv: {cache: false}
+    - reports/tables/r3_car_training_curves_lr1e4.md: {cache: false}
+    - reports/tables/r3_car_training_timing_lr1e4.csv: {cache: false}
+    - reports/tables/r3_car_training_timing_lr1e4.md: {cache: false}
+    - reports/figures/r3_fig21_car_straight_training_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig22_car_learning_progress_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig23_car_straight_performance_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig24_car_curved_training_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig25_car_curved_performance_lr1e4.png: {cache: false}
+    - reports/metrics/r3_20_car_from_scratch_lr1e4.json: {cache: false}
+    - reports/metrics/r3_20_car_from_scratch_lr1e4_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r3_20_car_from_scratch_lr1e4_headline.json: {cache: false}
+  r3_30_ship_from_scratch_lr1e4:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r3/30_ship_from_scratch.ipynb r3_30_ship_from_scratch_lr1e4
+    deps:
+    - notebooks/r3/30_ship_from_scratch.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/assets/ackermann_car.urdf
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/car.py
+    - src/reprolib/envs/mariner.py
+    - src/reprolib/envs/path_following.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r3_path_following.py
+    - src/reprolib/paths.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/r3.py
+    - src/reprolib/rl/__init__.py
+    - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
+    - src/reprolib/rl/toy.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    params:
+    - r3_30_ship_from_scratch_lr1e4
+    outs:
+    - data/r3/actor_lr_1e-4/ship_straight
+    - data/r3/actor_lr_1e-4/ship_curved
+    - data/r3/actor_lr_1e-4/ship_straight_1s
+    - data/r3/actor_lr_1e-4/ship_straight_narrow
+    - data/r3/actor_lr_1e-4/ship_straight_uniform
+    - reports/tables/r3_ship_training_lr1e4.csv: {cache: false}
+    - reports/tables/r3_ship_training_lr1e4.md: {cache: false}
+    - reports/tables/r3_ship_performance_lr1e4.csv: {cache: false}
+    - reports/tables/r3_ship_performance_lr1e4.md: {cache: false}
+    - reports/tables/r3_ship_training_curves_lr1e4.csv: {cache: false}
+    - reports/tables/r3_ship_training_curves_lr1e4.md: {cache: false}
+    - reports/tables/r3_ship_training_timing_lr1e4.csv: {cache: false}
+    - reports/tables/r3_ship_training_timing_lr1e4.md: {cache: false}
+    - reports/figures/r3_fig26_ship_training_10s_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig29_ship_training_1s_lr1e4.png: {cache: false}
+    - reports/figures/r3_sec5_2_ship_narrow_gaussian_training_lr1e4.png: {cache: false}
+    - reports/figures/r3_sec5_reward_shape_training_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig27_ship_straight_performance_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig28_ship_curved_performance_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig30_ship_straight_1s_performance_lr1e4.png: {cache: false}
+    - reports/figures/r3_sec5_2_ship_narrow_gaussian_performance_lr1e4.png: {cache: false}
+    - reports/metrics/r3_30_ship_from_scratch_lr1e4.json: {cache: false}
+    - reports/metrics/r3_30_ship_from_scratch_lr1e4_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r3_30_ship_from_scratch_lr1e4_headline.json: {cache: false}
+  r3_40_transfer_and_timing_lr1e4:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r3/40_transfer_and_timing.ipynb r3_40_transfer_and_timing_lr1e4
+    deps:
+    - notebooks/r3/40_transfer_and_timing.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/assets/ackermann_car.urdf
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/car.py
+    - src/reprolib/envs/mariner.py
+    - src/reprolib/envs/path_following.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r3_a3c_stability.py
+    - src/reprolib/experiments/r3_path_following.py
+    - src/reprolib/experiments/r3_results.py
+    - src/reprolib/paths.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/r3.py
+    - src/reprolib/rl/__init__.py
+    - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
+    - src/reprolib/rl/toy.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    - data/r3/actor_lr_1e-4/ship_straight
+    - data/r3/actor_lr_1e-4/car_straight
+    - data/r3/actor_lr_1e-4/car_curved
+    params:
+    - r3_40_transfer_and_timing_lr1e4
+    outs:
+    - data/r3/actor_lr_1e-4/car_finetune
+    - reports/tables/r3_transfer_training_lr1e4.csv: {cache: false}
+    - reports/tables/r3_transfer_training_lr1e4.md: {cache: false}
+    - reports/tables/r3_transfer_performance_lr1e4.csv: {cache: false}
+    - reports/tables/r3_transfer_performance_lr1e4.md: {cache: false}
+    - reports/tables/r3_results_facts_lr1e4.csv: {cache: false}
+    - reports/tables/r3_results_facts_lr1e4.md: {cache: false}
+    - reports/tables/r3_transfer_training_timing_lr1e4.csv: {cache: false}
+    - reports/tables/r3_transfer_training_timing_lr1e4.md: {cache: false}
+    - reports/tables/r3_results_facts_timing_lr1e4.csv: {cache: false}
+    - reports/tables/r3_results_facts_timing_lr1e4.md: {cache: false}
+    - reports/tables/r3_table2_timing_per_step_lr1e4.csv: {cache: false}
+    - reports/tables/r3_table2_timing_per_step_lr1e4.md: {cache: false}
+    - reports/tables/r3_transfer_learning_timing_lr1e4.csv: {cache: false}
+    - reports/tables/r3_transfer_learning_timing_lr1e4.md: {cache: false}
+    - reports/figures/r3_fig31_finetune_training_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig32_zero_shot_transfer_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig33_finetuned_performance_lr1e4.png: {cache: false}
+    - reports/metrics/r3_40_transfer_and_timing_lr1e4.json: {cache: false}
+    - reports/metrics/r3_40_transfer_and_timing_lr1e4_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r3_40_transfer_and_timing_lr1e4_headline.json: {cache: false}
+  r3_50_steering_penalty_lr1e4:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r3/50_steering_penalty.ipynb r3_50_steering_penalty_lr1e4
+    deps:
+    - notebooks/r3/50_steering_penalty.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/assets/ackermann_car.urdf
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/car.py
+    - src/reprolib/envs/mariner.py
+    - src/reprolib/envs/path_following.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r3_path_following.py
+    - src/reprolib/paths.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/r3.py
+    - src/reprolib/rl/__init__.py
+    - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
+    - src/reprolib/rl/toy.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    - data/r3/actor_lr_1e-4/car_straight
+    - data/r3/actor_lr_1e-4/ship_curved
+    params:
+    - r3_50_steering_penalty_lr1e4
+    outs:
+    - data/r3/actor_lr_1e-4/car_straight_beta01
+    - data/r3/actor_lr_1e-4/ship_curved_beta04
+    - data/r3/actor_lr_1e-4/car_straight_beta01_per_s
+    - data/r3/actor_lr_1e-4/ship_curved_beta04_per_s
+    - reports/tables/r3_penalty_training_lr1e4.csv: {cache: false}
+    - reports/tables/r3_penalty_training_lr1e4.md: {cache: false}
+    - reports/tables/r3_penalty_performance_lr1e4.csv: {cache: false}
+    - reports/tables/r3_penalty_performance_lr1e4.md: {cache: false}
+    - reports/tables/r3_penalty_training_timing_lr1e4.csv: {cache: false}
+    - reports/tables/r3_penalty_training_timing_lr1e4.md: {cache: false}
+    - reports/figures/r3_fig34_steering_penalty_car_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig35_penalty_circling_ship_lr1e4.png: {cache: false}
+    - reports/figures/r3_fig35_penalty_circling_ship_per_s_lr1e4.png: {cache: false}
+    - reports/metrics/r3_50_steering_penalty_lr1e4.json: {cache: false}
+    - reports/metrics/r3_50_steering_penalty_lr1e4_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r3_50_steering_penalty_lr1e4_headline.json: {cache: false}
+  r3_70_a3c_runs:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r3/70_a3c_runs.ipynb
+    deps:
+    - notebooks/r3/70_a3c_runs.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/common/__init__.py
+    - src/reprolib/common/run_aggregates.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/assets/ackermann_car.urdf
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/car.py
+    - src/reprolib/envs/mariner.py
+    - src/reprolib/envs/path_following.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r3_a3c_stability.py
+    - src/reprolib/experiments/r3_path_following.py
+    - src/reprolib/experiments/r3_results.py
+    - src/reprolib/paths.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/rl/__init__.py
+    - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
+    - src/reprolib/rl/toy.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    - data/r3/car_straight
+    - data/r3/car_curved
+    - data/r3/ship_straight
+    - data/r3/ship_curved
+    - data/r3/ship_straight_1s
+    - data/r3/ship_straight_narrow
+    - data/r3/ship_straight_uniform
+    - data/r3/car_finetune
+    - data/r3/car_straight_beta01
+    - data/r3/ship_curved_beta04
+    - data/r3/car_straight_beta01_per_s
+    - data/r3/ship_curved_beta04_per_s
+    - data/r3/a3c_stability
+    - data/r3/a3c_stability_car
+    - data/r3/actor_lr_1e-4/car_straight
+    - data/r3/actor_lr_1e-4/car_curved
+    - data/r3/actor_lr_1e-4/ship_straight
+    - data/r3/actor_lr_1e-4/ship_curved
+    - data/r3/actor_lr_1e-4/ship_straight_1s
+    - data/r3/actor_lr_1e-4/ship_straight_narrow
+    - data/r3/actor_lr_1e-4/ship_straight_uniform
+    - data/r3/actor_lr_1e-4/car_finetune
+    - data/r3/actor_lr_1e-4/car_straight_beta01
+    - data/r3/actor_lr_1e-4/ship_curved_beta04
+    - data/r3/actor_lr_1e-4/car_straight_beta01_per_s
+    - data/r3/actor_lr_1e-4/ship_curved_beta04_per_s
+    params:
+    - r3_70_a3c_runs
+    outs:
+    - reports/tables/r3_a3c_run_diagnosis.csv: {cache: false}
+    - reports/tables/r3_a3c_run_diagnosis.md: {cache: false}
+    - reports/tables/r3_a3c_aggregates.csv: {cache: false}
+    - reports/tables/r3_a3c_aggregates.md: {cache: false}
+    - reports/tables/r3_a3c_variants_side_by_side.csv: {cache: false}
+    - reports/tables/r3_a3c_variants_side_by_side.md: {cache: false}
+    - reports/figures/r3_a3c_update_sizes.png: {cache: false}
+    - reports/metrics/r3_70_a3c_runs.json: {cache: false}
+    - reports/metrics/r3_70_a3c_runs_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r3_70_a3c_runs_headline.json: {cache: false}
   benchmarks:
     cmd:
     - python benchmarks/cartpole_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}
@@ -668,6 +1007,7 @@ stages:
     - src/reprolib/policies/trajectories.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
+    - src/reprolib/rl/diagnostics.py
     - src/reprolib/rl/toy.py
     - data/paper_values
     - data/r2/surrogates
@@ -810,7 +1150,6 @@ stages:
     - reports/tables/r3_transfer_training.csv
     - reports/tables/r3_transfer_performance.csv
     - reports/tables/r3_results_facts.csv
-    - reports/tables/r3_a3c_run_diagnosis.csv
     - reports/tables/r3_transfer_training_timing.csv
     - reports/tables/r3_results_facts_timing.csv
     - reports/tables/r3_table2_timing_per_step.csv
@@ -826,6 +1165,7 @@ stages:
     - reports/tables/r3_penalty_training_timing.csv
     - reports/figures/r3_fig34_steering_penalty_car.png
     - reports/figures/r3_fig35_penalty_circling_ship.png
+    - reports/figures/r3_fig35_penalty_circling_ship_per_s.png
     - reports/metrics/r3_50_steering_penalty.json
     - reports/metrics/r3_50_steering_penalty_headline.json
     - reports/metrics/r3_50_steering_penalty_timing.json
@@ -836,6 +1176,69 @@ stages:
     - reports/metrics/r3_60_a3c_stability.json
     - reports/metrics/r3_60_a3c_stability_headline.json
     - reports/metrics/r3_60_a3c_stability_timing.json
+    - reports/tables/r3_a3c_stability_runs_car.csv
+    - reports/tables/r3_a3c_stability_car.csv
+    - reports/tables/r3_a3c_stability_runs_timing_car.csv
+    - reports/figures/r3_a3c_stability_curves_car.png
+    - reports/metrics/r3_60_a3c_stability_car.json
+    - reports/metrics/r3_60_a3c_stability_car_headline.json
+    - reports/metrics/r3_60_a3c_stability_car_timing.json
+    - reports/tables/r3_car_training_lr1e4.csv
+    - reports/tables/r3_car_performance_lr1e4.csv
+    - reports/tables/r3_car_training_curves_lr1e4.csv
+    - reports/tables/r3_car_training_timing_lr1e4.csv
+    - reports/figures/r3_fig21_car_straight_training_lr1e4.png
+    - reports/figures/r3_fig22_car_learning_progress_lr1e4.png
+    - reports/figures/r3_fig23_car_straight_performance_lr1e4.png
+    - reports/figures/r3_fig24_car_curved_training_lr1e4.png
+    - reports/figures/r3_fig25_car_curved_performance_lr1e4.png
+    - reports/metrics/r3_20_car_from_scratch_lr1e4.json
+    - reports/metrics/r3_20_car_from_scratch_lr1e4_headline.json
+    - reports/metrics/r3_20_car_from_scratch_lr1e4_timing.json
+    - reports/tables/r3_ship_training_lr1e4.csv
+    - reports/tables/r3_ship_performance_lr1e4.csv
+    - reports/tables/r3_ship_training_curves_lr1e4.csv
+    - reports/tables/r3_ship_training_timing_lr1e4.csv
+    - reports/figures/r3_fig26_ship_training_10s_lr1e4.png
+    - reports/figures/r3_fig29_ship_training_1s_lr1e4.png
+    - reports/figures/r3_sec5_2_ship_narrow_gaussian_training_lr1e4.png
+    - reports/figures/r3_sec5_reward_shape_training_lr1e4.png
+    - reports/figures/r3_fig27_ship_straight_performance_lr1e4.png
+    - reports/figures/r3_fig28_ship_curved_performance_lr1e4.png
+    - reports/figures/r3_fig30_ship_straight_1s_performance_lr1e4.png
+    - reports/figures/r3_sec5_2_ship_narrow_gaussian_performance_lr1e4.png
+    - reports/metrics/r3_30_ship_from_scratch_lr1e4.json
+    - reports/metrics/r3_30_ship_from_scratch_lr1e4_headline.json
+    - reports/metrics/r3_30_ship_from_scratch_lr1e4_timing.json
+    - reports/tables/r3_transfer_training_lr1e4.csv
+    - reports/tables/r3_transfer_performance_lr1e4.csv
+    - reports/tables/r3_results_facts_lr1e4.csv
+    - reports/tables/r3_transfer_training_timing_lr1e4.csv
+    - reports/tables/r3_results_facts_timing_lr1e4.csv
+    - reports/tables/r3_table2_timing_per_step_lr1e4.csv
+    - reports/tables/r3_transfer_learning_timing_lr1e4.csv
+    - reports/figures/r3_fig31_finetune_training_lr1e4.png
+    - reports/figures/r3_fig32_zero_shot_transfer_lr1e4.png
+    - reports/figures/r3_fig33_finetuned_performance_lr1e4.png
+    - reports/metrics/r3_40_transfer_and_timing_lr1e4.json
+    - reports/metrics/r3_40_transfer_and_timing_lr1e4_headline.json
+    - reports/metrics/r3_40_transfer_and_timing_lr1e4_timing.json
+    - reports/tables/r3_penalty_training_lr1e4.csv
+    - reports/tables/r3_penalty_performance_lr1e4.csv
+    - reports/tables/r3_penalty_training_timing_lr1e4.csv
+    - reports/figures/r3_fig34_steering_penalty_car_lr1e4.png
+    - reports/figures/r3_fig35_penalty_circling_ship_lr1e4.png
+    - reports/figures/r3_fig35_penalty_circling_ship_per_s_lr1e4.png
+    - reports/metrics/r3_50_steering_penalty_lr1e4.json
+    - reports/metrics/r3_50_steering_penalty_lr1e4_headline.json
+    - reports/metrics/r3_50_steering_penalty_lr1e4_timing.json
+    - reports/tables/r3_a3c_run_diagnosis.csv
+    - reports/tables/r3_a3c_aggregates.csv
+    - reports/tables/r3_a3c_variants_side_by_side.csv
+    - reports/figures/r3_a3c_update_sizes.png
+    - reports/metrics/r3_70_a3c_runs.json
+    - reports/metrics/r3_70_a3c_runs_headline.json
+    - reports/metrics/r3_70_a3c_runs_timing.json
     - reports/benchmarks/cartpole_batched_rollout.json
     - reports/benchmarks/cmaes_population_rollout.json
     - reports/benchmarks/r1_dataset_generation.json

@@ -82,3 +82,40 @@ r3_60_a3c_stability:
   n_workers: 1
   n_seeds: 1
   episodes: 12
+
+r3_60_a3c_stability_car:
+  n_workers: 1
+  n_seeds: 1
+  episodes: 12
+
+r3_20_car_from_scratch_lr1e4:
+  n_workers: 1
+  n_seeds: 1
+  n_seeds_curved: 1
+  episodes_straight: 12
+  episodes_curved: 12
+  snapshot_every: 6
+
+r3_30_ship_from_scratch_lr1e4:
+  n_workers: 1
+  n_seeds: 1
+  n_seeds_other: 1
+  episodes: 12
+  snapshot_every: 6
+
+r3_40_transfer_and_timing_lr1e4:
+  n_workers: 1
+  n_seeds: 1
+  episodes: 12
+  snapshot_every: 6
+  timing_episodes: 4
+
+r3_50_steering_penalty_lr1e4:
+  n_workers: 1
+  n_seeds: 1
+  episodes_car: 12
+  episodes_ship: 12
+  snapshot_every: 6
+
+r3_70_a3c_runs:
+  bootstrap_reps: 200

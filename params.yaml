@@ -91,6 +91,8 @@ r3_10_vehicles:
 r3_20_car_from_scratch:
   seed: 0
   n_seeds: 3
+  n_seeds_curved: 1
+  profile: table1
   episodes_straight: 600   # the report's car converged after ~400 episodes (section 5.5)
   episodes_curved: 1000    # "almost twice as long" as straight (section 5.1)
   n_workers: 2
@@ -99,6 +101,8 @@ r3_20_car_from_scratch:
 r3_30_ship_from_scratch:
   seed: 0
   n_seeds: 3
+  n_seeds_other: 1
+  profile: table1
   episodes: 600            # the report's Mariner converged after ~500 episodes (section 5.5)
   n_workers: 2
   snapshot_every: 100
@@ -106,6 +110,7 @@ r3_30_ship_from_scratch:
 r3_40_transfer_and_timing:
   seed: 0
   n_seeds: 3
+  profile: table1
   episodes: 300            # the report fine-tuned for 100 episodes (section 5.3)
   n_workers: 2
   snapshot_every: 50
@@ -113,6 +118,8 @@ r3_40_transfer_and_timing:
 
 r3_50_steering_penalty:
   seed: 0
+  n_seeds: 1
+  profile: table1
   episodes_car: 600
   episodes_ship: 600
   n_workers: 2
@@ -120,6 +127,60 @@ r3_50_steering_penalty:
 
 r3_60_a3c_stability:
   seed: 0
-  n_seeds: 3
-  episodes: 600      # as r3/30's Mariner runs; 4 variants x 3 seeds, about 15 min on 2 cores
+  n_seeds: 5
+  episodes: 600      # as r3/30's Mariner runs; 4 variants x 5 seeds, about 27 min on 2 cores
   n_workers: 2
+  base_run: ship_straight
+  variants: [table1, actor_lr_1e-4, lock_updates, one_worker]
+
+# r3_60 on the car (r3/20's car_straight): the single-worker declared variant at Table 1's lr, 5 seeds
+r3_60_a3c_stability_car:
+  seed: 0
+  n_seeds: 5
+  episodes: 600
+  n_workers: 2
+  base_run: car_straight
+  variants: [one_worker]
+
+# Declared variant profile: R3 at actor lr 1e-4, everything else Table 1 (issue 11); 5 seeds on the
+# straight paths, 3 on the other runs
+r3_20_car_from_scratch_lr1e4:
+  seed: 0
+  n_seeds: 5
+  n_seeds_curved: 3
+  profile: actor_lr_1e-4
+  episodes_straight: 600
+  episodes_curved: 1000
+  n_workers: 2
+  snapshot_every: 100
+
+r3_30_ship_from_scratch_lr1e4:
+  seed: 0
+  n_seeds: 5
+  n_seeds_other: 3
+  profile: actor_lr_1e-4
+  episodes: 600
+  n_workers: 2
+  snapshot_every: 100
+
+r3_40_transfer_and_timing_lr1e4:
+  seed: 0
+  n_seeds: 5
+  profile: actor_lr_1e-4
+  episodes: 300
+  n_workers: 2
+  snapshot_every: 50
+  timing_episodes: 40
+
+r3_50_steering_penalty_lr1e4:
+  seed: 0
+  n_seeds: 3
+  profile: actor_lr_1e-4
+  episodes_car: 600
+  episodes_ship: 600
+  n_workers: 2
+  snapshot_every: 100
+
+r3_70_a3c_runs:
+  bootstrap_reps: 2000
+  seed: 0

@@ -189,3 +189,25 @@ def test_path_following_records_split_the_env_step():
     assert (phases.sum(axis=1) <= df.env_s).all()
     summary = timing_summary(df)
     assert {"simulation_s_mean", "sensors_s_mean", "action_s_mean"} <= set(summary.columns)
+
+
+def test_records_log_the_actor_state_per_update():
+    """The per-update diagnostics are finite, in range, and the update shift scales with the actor's lr."""
+    from reprolib.rl.a3c import DIAGNOSTIC_COLUMNS
+
+    runs = {lr: train(small(max_episodes=3, actor_lr=lr, t_max=200)).episodes for lr in (1e-3, 1e-4)}
+    for df in runs.values():
+        assert df[list(DIAGNOSTIC_COLUMNS)].notna().all().all()
+        assert (df.share_saturated.between(0, 1)).all() and (df.mean_sigma > 0).all() and (df.update_shift > 0).all()
+    # same seed, same first episode: the first update's shift of the pre-tanh mean is about lr-proportional (Adam)
+    ratio = runs[1e-3].update_shift.iloc[0] / runs[1e-4].update_shift.iloc[0]
+    assert 3 < ratio < 30
+    np.testing.assert_allclose(runs[1e-3].mean_abs_pre_tanh.iloc[0], runs[1e-4].mean_abs_pre_tanh.iloc[0])
+
+
+def test_actor_pre_tanh_is_the_mean_before_tanh():
+    actor = Actor(3, 2, (8,))
+    obs = torch.randn(5, 3)
+    z, sigma = actor.pre_tanh(obs)
+    mu, sigma2 = actor(obs)
+    assert torch.allclose(torch.tanh(z), mu) and torch.equal(sigma, sigma2)

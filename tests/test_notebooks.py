@@ -9,7 +9,7 @@ import papermill as pm
 import pytest
 import yaml
 
-from reprolib.pipeline.stages import stage_of_notebook
+from reprolib.pipeline.stages import stage_of_notebook, stages_of_notebook
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "notebooks").glob("*/*.ipynb"))
@@ -38,13 +38,14 @@ def test_notebook_is_committed_stripped_with_python3_kernel(notebook):
 
 
 @pytest.mark.parametrize("notebook", NOTEBOOKS)
-def test_each_notebook_has_one_stage_whose_params_it_declares(notebook):
-    stage = stage_of_notebook(notebook)
+def test_each_notebook_has_its_stage_and_declares_the_params_of_all_its_stages(notebook):
     declared = parameter_names(notebook)
     assert "output_root" in declared
-    for profile in (PARAMS, QUICK):
-        unknown = [k for k in profile.get(stage.name, {}) if k not in declared]
-        assert not unknown, f"params {stage.name}.{unknown} are not parameters of {notebook}"
+    for stage in stages_of_notebook(notebook):      # its own stage first, then declared variants
+        assert stage.name in PARAMS, f"params.yaml has no section {stage.name}"
+        for profile in (PARAMS, QUICK):
+            unknown = [k for k in profile.get(stage.name, {}) if k not in declared]
+            assert not unknown, f"params {stage.name}.{unknown} are not parameters of {notebook}"
 
 
 @pytest.mark.notebook

@@ -7,6 +7,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from reprolib.envs.registry import make, registered
+from reprolib.envs import path_following as pf
 from reprolib.envs.path_following import MarinerPathEnv, observation, path_reward, steering_penalty
 
 ENV_ID = "reprolib/MarinerPath-v0"
@@ -124,3 +125,20 @@ def test_step_time_is_split_into_action_simulation_sensors(env_id):
     assert all(v > 0 for v in spent.values()), spent
     assert sum(spent.values()) <= outside
     assert spent["simulation"] == pytest.approx(env.unwrapped.simulation_seconds)
+
+
+@pytest.mark.parametrize("env_id, dt", [("reprolib/CarPath-v0", 0.1), ("reprolib/MarinerPath-v0", 10.0)])
+def test_penalty_per_second_is_the_per_step_penalty_over_dt(env_id, dt):
+    """Eq. 34 read per second: the same command change costs 1/dt times the per-step penalty."""
+    penalties = {}
+    for reading in pf.PENALTY_READINGS:
+        env = make(env_id, beta=0.4, penalty_per=reading)
+        env.reset(seed=3)
+        _, _, _, _, info0 = env.step(np.array([0.5]))
+        _, _, _, _, info1 = env.step(np.array([-0.25]))
+        penalties[reading] = (info0["p"], info1["p"])
+        env.close()
+    np.testing.assert_allclose(penalties["step"], [-0.4 * 0.5, -0.4 * 0.75])
+    np.testing.assert_allclose(penalties["second"], np.array(penalties["step"]) / dt)
+    with pytest.raises(ValueError, match="unknown penalty_per 'hour'; allowed: step, second"):
+        make(env_id, penalty_per="hour")

@@ -21,9 +21,9 @@ def test_moving_average_and_convergence_rule():
     assert E.convergence_episode(np.ones(60), target=1.0) == 50
 
 
-def paper_row(vehicle, episodes, workers, step_s):
+def paper_row(vehicle, episodes, workers, step_s, seed=0, collapsed=False):
     return {"vehicle": vehicle, "episodes_to_converge": episodes, "n_workers": workers, "step_s": step_s,
-            "elapsed_to_converge_s": 1.0}
+            "elapsed_to_converge_s": 1.0, "seed": seed, "collapsed": collapsed}
 
 
 def test_transfer_timing_reproduces_the_reports_arithmetic():
@@ -38,6 +38,16 @@ def test_transfer_timing_reproduces_the_reports_arithmetic():
     np.testing.assert_allclose(table.paper_priced_total_s, [12800, 1260, 3200, 4460])
     np.testing.assert_allclose(table.steps_per_thread[:3], [40000, 18750, 10000])
     assert E.speedups(table)["transfer_speedup_formula"] == pytest.approx(12800 / 4460)   # the report's 2.9
+
+
+def test_transfer_timing_uses_healthy_runs_only():
+    paper = E.paper_table("r3_transfer_learning_timing")
+    car = pd.DataFrame([paper_row("car", 400, 3, 0.32, seed=0), paper_row("car", 60, 3, 0.32, seed=1, collapsed=True)])
+    ship = pd.DataFrame([paper_row("ship", 500, 8, 0.1, seed=0, collapsed=True)])
+    table = E.transfer_timing(car, ship, pd.DataFrame([paper_row("car", 100, 3, 0.32)]), {"car": 0.32, "ship": 0.1}, paper)
+    assert table.episodes.iloc[0] == 400 and table.n_seeds.iloc[0] == 1        # the collapsed seed 1 is left out
+    assert table.runs_used.iloc[0] == "healthy seeds 0 of 2" and table.runs_used.iloc[1] == "healthy seeds none of 1"
+    assert np.isnan(table.episodes.iloc[1]) and np.isnan(table.total_time_s.iloc[3])   # no healthy ship run: no total
 
 
 def test_split_timing_and_curves_table():
@@ -128,17 +138,77 @@ def test_a3c_facts_are_table_1():
     assert facts["a3c_gamma"] == 0.95 and facts["a3c_entropy_beta"] == 0.01 and facts["a3c_actor_relu"] == 1
 
 
-def test_collapse_table_flags_saturated_runs_that_lost_their_reward():
-    from reprolib.experiments.r3_results import collapse_table, episodes_to_level
+def synthetic_records(scaled, saturated, shift=0.1):
+    """Episode records with the columns the run diagnosis reads (per-update diagnostics included)."""
+    n = len(scaled)
+    return pd.DataFrame({"scaled_reward": scaled, "mean_abs_action": np.where(np.asarray(saturated) > 0.5, 1.0, 0.3),
+                         "mean_abs_pre_tanh": np.where(np.asarray(saturated) > 0.5, 8.0, 0.5), "mean_sigma": np.full(n, 0.4),
+                         "share_saturated": saturated, "update_shift": np.full(n, shift)})
+
+
+def test_collapse_rule_on_a_saturated_and_a_healthy_log():
+    """The one rule reads the logged saturation of the last 100 episodes, not the reward."""
+    from reprolib.rl import diagnostics
 
     n = 300
-    good = pd.DataFrame({"scaled_reward": np.r_[np.zeros(100), np.ones(200)], "mean_abs_action": np.full(n, 0.5)})
-    lost = pd.DataFrame({"scaled_reward": np.r_[np.zeros(100), np.ones(100), np.full(100, 0.2)],
-                         "mean_abs_action": np.r_[np.full(200, 0.6), np.full(100, 1.0)]})
-    table = collapse_table({("a", 0): good, ("b", 0): lost}).set_index("run")
-    assert not table.collapsed["a"] and table.collapsed["b"]
-    assert table.loc["a", "episodes_to_0.8"] == episodes_to_level(good.scaled_reward, 0.8) == 140
-    assert table.loc["b", "peak_moving_average"] == 1.0 and table.loc["b", "plateau"] == pytest.approx(0.2)
+    healthy = synthetic_records(np.r_[np.zeros(100), np.ones(200)], np.r_[np.full(100, 0.9), np.full(200, 0.03)])
+    saturated = synthetic_records(np.full(n, 0.35), np.r_[np.full(200, 0.1), np.full(100, 0.97)])
+    assert not diagnostics.collapsed(healthy) and diagnostics.collapsed(saturated)
+    assert diagnostics.final_share_saturated(saturated) == pytest.approx(0.97)
+    # the threshold is on the last 100 episodes: saturated early and recovered is healthy
+    assert not diagnostics.collapsed(synthetic_records(np.ones(n), np.r_[np.ones(200), np.zeros(100)]))
+    assert diagnostics.collapsed(synthetic_records(np.ones(n), np.r_[np.zeros(200), np.full(100, 0.5)]))   # at the bound
+    with pytest.raises(ValueError, match="share_saturated.*predate"):
+        diagnostics.collapsed(pd.DataFrame({"scaled_reward": [1.0]}))
+
+
+def test_run_diagnosis_flags_collapse_and_success_per_run():
+    from reprolib.experiments.r3_results import run_diagnosis
+
+    n = 300
+    good = synthetic_records(np.r_[np.zeros(100), np.ones(200)], np.full(n, 0.02), shift=0.05)
+    lost = synthetic_records(np.r_[np.zeros(100), np.ones(100), np.full(100, 0.2)], np.r_[np.zeros(200), np.ones(100)], shift=1.0)
+    table = run_diagnosis({("table1", "a", 0): good, ("actor_lr_1e-4", "b", 3): lost})
+    assert list(table.profile) == ["table1", "actor_lr_1e-4"] and list(table.seed) == [0, 3]
+    assert list(table.collapsed) == [False, True] and list(table.reaches_level) == [True, True]
+    assert table["episodes_to_0.8"].iloc[0] == E.episodes_to_level(good.scaled_reward, 0.8) == 140
+    assert table.peak_moving_average.iloc[1] == 1.0 and table.plateau.iloc[1] == pytest.approx(0.2)
+    assert table.early_update_shift.tolist() == [0.05, 1.0] and table.final_mean_abs_pre_tanh.iloc[1] == 8.0
+
+
+def test_run_spec_a3c_override_reaches_the_config_and_is_validated():
+    spec = E.RunSpec("x", "car", a3c={"actor_lr": 1e-4, "n_workers": 1})
+    assert spec.a3c == (("actor_lr", 1e-4), ("n_workers", 1))           # normalised, hashable
+    config = E.config_for(spec, 0, 2, 10)
+    assert config.actor_lr == 1e-4 and config.n_workers == 1 and config.critic_lr == 1e-3
+    with pytest.raises(ValueError, match="unknown A3C override.*'actor_learning_rate'.*allowed: n_workers"):
+        E.RunSpec("x", "car", a3c={"actor_learning_rate": 1e-4})
+    with pytest.raises(ValueError, match="unknown profile 'fast'; allowed: table1, actor_lr_1e-4"):
+        E.specs_for("fast")
+    with pytest.raises(ValueError, match="unknown penalty_per 'minute'; allowed: step, second"):
+        E.RunSpec("x", "car", beta=0.1, penalty_per="minute")
+
+
+def test_variant_profile_specs_and_run_directories(tmp_path):
+    specs = E.specs_for("actor_lr_1e-4")
+    assert set(specs) == set(E.SPECS) and all(dict(s.a3c) == {"actor_lr": 1e-4} for s in specs.values())
+    assert specs["car_finetune"].init_from == "ship_straight" and specs["car_finetune"].profile == "actor_lr_1e-4"
+    assert E.specs_for("table1")["car_straight"] == E.SPECS["car_straight"]
+    assert E.run_dir(tmp_path, "car_straight", 2) == tmp_path / "data/r3/car_straight/seed2"
+    assert E.run_dir(tmp_path, "car_straight", 2, "actor_lr_1e-4") == tmp_path / "data/r3/actor_lr_1e-4/car_straight/seed2"
+    with pytest.raises(FileNotFoundError, match="no runs of car_straight"):
+        E.seeds_on_disk(tmp_path, "car_straight", "actor_lr_1e-4")
+
+
+def test_the_override_reaches_the_optimiser(tmp_path):
+    """One update under the variant profile: the shared Adam's actor lr is the override's."""
+    from reprolib.rl import a3c
+
+    spec = dataclasses.replace(E.specs_for("actor_lr_1e-4")["ship_straight"], name="tiny")
+    a3c.train(E.config_for(spec, 0, 1, 1, checkpoint_dir=str(tmp_path), t_max=300))
+    state = a3c.load_checkpoint(a3c.checkpoint_path(tmp_path))
+    assert state["actor_opt"]["param_groups"][0]["lr"] == 1e-4
+    assert state["critic_opt"]["param_groups"][0]["lr"] == 1e-3
 
 
 def test_stability_variants_change_one_setting_of_table_1():
@@ -152,20 +222,20 @@ def test_stability_variants_change_one_setting_of_table_1():
         S.variant_config("adam", 0, 50, 2)
 
 
-def test_stability_tables_count_levels_saturation_and_collapse():
+def test_stability_tables_count_levels_and_collapse():
     from reprolib.experiments import r3_a3c_stability as S
     n = 300
-    curves = {("table1", 0): (np.r_[np.full(150, 0.9), np.full(150, 0.1)], 1.0),   # learned, then saturated
-              ("table1", 1): (np.full(n, 0.95), 0.5),                                       # learned
-              ("one_worker", 0): (np.full(n, 0.2), 0.99)}                                   # never learned, saturated
-    records = pd.concat([pd.DataFrame({"variant": v, "seed": s, "scaled_reward": r, "mean_abs_action": a,
-                                       "cpu_s": 0.5e-3, "step_s": 1e-3}) for (v, s), (r, a) in curves.items()])
+    curves = {("table1", 0): (np.r_[np.full(150, 0.9), np.full(150, 0.1)], np.r_[np.zeros(150), np.ones(150)]),  # learned, collapsed
+              ("table1", 1): (np.full(n, 0.95), np.full(n, 0.05)),                                                # learned
+              ("one_worker", 0): (np.full(n, 0.2), np.full(n, 0.3))}                                              # never learned
+    records = pd.concat([synthetic_records(r, sat).assign(variant=v, seed=s, cpu_s=0.5e-3, step_s=1e-3)
+                         for (v, s), (r, sat) in curves.items()])
     runs = S.run_table(records)
     assert list(runs.variant) == ["table1", "table1", "one_worker"]
-    assert list(runs.saturated) == [True, False, True] and list(runs.collapsed) == [True, False, False]
-    assert runs["episodes_to_0.8"].notna().tolist() == [True, True, False]
+    assert list(runs.collapsed) == [True, False, False]
+    assert runs["episodes_to_0.8"].notna().tolist() == [True, True, False] == runs.reaches_level.tolist()
     np.testing.assert_allclose(runs.cpu_share, 0.5)
     summary = S.variant_summary(runs).set_index("variant")
-    assert summary.loc["table1", ["runs", "reach_level", "saturated", "collapsed"]].tolist() == [2, 2, 1, 1]
-    assert summary.loc["one_worker", ["runs", "reach_level", "saturated", "collapsed"]].tolist() == [1, 0, 1, 0]
+    assert summary.loc["table1", ["runs", "reach_level", "collapsed"]].tolist() == [2, 2, 1]
+    assert summary.loc["one_worker", ["runs", "reach_level", "collapsed"]].tolist() == [1, 0, 0]
     assert summary.loc["table1", "plateau_mean"] == pytest.approx((0.1 + 0.95) / 2)

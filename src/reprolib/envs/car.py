@@ -68,7 +68,8 @@ time_scale = 1``, Gaussian width 1 m).
 - Action: ``Box(-1, 1, (1,), float64)``, the steering command ``a * 30 deg`` (clipped to the box);
   positive turns left (towards positive e).
 - Observation: ``[e, e_dot, alpha, alpha_dot]`` (m, m/s, rad, rad/s), rates over the 0.1 s step.
-- Reward: ``G(e) + p`` (Gaussian amplitude 2, width 1 m, or ``"uniform"``; ``p = -beta |a_t - a_{t-1}|``);
+- Reward: ``G(e) + p`` (Gaussian amplitude 2, width 1 m, or ``"uniform"``; ``p = -beta |a_t - a_{t-1}|``,
+  or divided by ``dt`` with ``penalty_per="second"``, see :mod:`reprolib.envs.path_following`);
   ``max_episode_reward = 2 * 300 = 600`` (1 with ``normalize_reward=True``).
 - Path: ``"straight"`` or ``"curved"`` (:mod:`reprolib.paths`, car scale), or a :class:`~reprolib.paths.Path`.
 - Start (section 4.10): at the path start, U(-5, 5) m sideways (0-5 m to either side), heading U(-45,
@@ -403,9 +404,9 @@ class CarPathEnv(pf.PathFollowingEnv):
     def __init__(self, path="straight", reward: str = "gaussian", beta: float = 0.0,
                  width: float = pf.GAUSSIAN_WIDTH, amplitude: float = pf.AMPLITUDE, start_offset: float = 5.0,
                  start_heading_deg: float = 45.0, episode_steps: int = pf.EPISODE_STEPS,
-                 normalize_reward: bool = False, params: CarParams = CarParams()):
+                 normalize_reward: bool = False, params: CarParams = CarParams(), penalty_per: str = "step"):
         self._setup(path, 1.0, reward, beta, width, amplitude, 1.0, 1.0, start_offset, start_heading_deg,
-                    episode_steps, normalize_reward)
+                    episode_steps, normalize_reward, penalty_per)
         if not isinstance(params, CarParams):
             raise TypeError(f"params must be a CarParams, got {type(params).__name__}")
         self.params = params

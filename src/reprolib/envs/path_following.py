@@ -28,7 +28,10 @@ Reward (section 4.5, eq. 33/34)
 
 ``e`` here is the network-unit ``e``. The steering-rate penalty ``p = -beta |a_t - a_{t-1}|`` acts on
 the normalised command ``a`` in [-1, 1] per control step (eq. 34's ``a_dot`` as a per-step
-difference; ``a_{-1} = 0``), and applies whatever ``alpha``. Since ``p <= 0`` an episode's reward is at
+difference; ``a_{-1} = 0``), and applies whatever ``alpha``. Eq. 34 writes a rate, ``a_dot``, without
+units; ``penalty_per="second"`` reads it per second, ``p = -beta |a_t - a_{t-1}| / dt`` with ``dt``
+the vehicle's control step in seconds (10x the per-step penalty for the car at 0.1 s, 1/10 of it for
+the Mariner at 10 s). The default ``"step"`` is the reading of our primary runs. Since ``p <= 0`` an episode's reward is at
 most ``amplitude * episode_steps`` (600 by default), exposed as ``max_episode_reward``; with
 ``normalize_reward=True`` each step's reward is divided by it (so an episode scores at most 1, as the
 report's training curves).
@@ -69,6 +72,7 @@ from reprolib.envs import mariner
 from reprolib.envs.registry import register
 
 REWARDS = ("gaussian", "uniform")
+PENALTY_READINGS = ("step", "second")   # eq. 34's a_dot per control step, or per second (divided by dt)
 AMPLITUDE = 2.0
 GAUSSIAN_WIDTH = 1.0
 ALPHA_LIMIT = math.pi / 2
@@ -137,7 +141,7 @@ class PathFollowingEnv(gym.Env):
 
     def _setup(self, path, path_scale: float, reward: str, beta: float, width: float, amplitude: float,
                e_scale: float, time_scale: float, start_offset: float, start_heading_deg: float,
-               episode_steps: int, normalize_reward: bool):
+               episode_steps: int, normalize_reward: bool, penalty_per: str = "step"):
         if isinstance(path, P.Path):
             self.path = P.scaled(path, path_scale) if path_scale != 1.0 else path
             self.path_kind = "custom"
@@ -148,6 +152,9 @@ class PathFollowingEnv(gym.Env):
             self.path_kind = path
         if reward not in REWARDS:
             raise ValueError(f"unknown reward {reward!r}; allowed: {', '.join(REWARDS)}")
+        if penalty_per not in PENALTY_READINGS:
+            raise ValueError(f"unknown penalty_per {penalty_per!r}; allowed: {', '.join(PENALTY_READINGS)}")
+        self.penalty_per = penalty_per
         if beta < 0 or not width > 0 or not amplitude > 0:
             raise ValueError(f"need beta >= 0, width > 0, amplitude > 0; got {beta}, {width}, {amplitude}")
         if start_offset < 0 or not 0 <= start_heading_deg < 90:
@@ -220,6 +227,8 @@ class PathFollowingEnv(gym.Env):
         obs = observation(self._e, e_prev, self._alpha, alpha_prev, self.dt, self.e_scale, self.time_scale)
         G = float(path_reward(self._e / self.e_scale, self._alpha, self.reward_kind, self.width, self.amplitude))
         p = float(steering_penalty(a, self._a_prev, self.beta))
+        if self.penalty_per == "second":
+            p /= self.dt
         self._a_prev = a
         self._t += 1
         reward = (G + p) / self._reward_divisor
@@ -238,9 +247,9 @@ class MarinerPathEnv(PathFollowingEnv):
                  width: float = GAUSSIAN_WIDTH, amplitude: float = AMPLITUDE, path_scale: float = P.SHIP_SCALE,
                  e_scale: float = P.SHIP_SCALE, time_scale: float = 100.0, start_offset: float = 100.0,
                  start_heading_deg: float = 45.0, episode_steps: int = EPISODE_STEPS,
-                 normalize_reward: bool = False, substep: float = 0.1):
+                 normalize_reward: bool = False, substep: float = 0.1, penalty_per: str = "step"):
         self._setup(path, path_scale, reward, beta, width, amplitude, e_scale, time_scale, start_offset,
-                    start_heading_deg, episode_steps, normalize_reward)
+                    start_heading_deg, episode_steps, normalize_reward, penalty_per)
         self.params = mariner.MarinerParams(dt=dt, substep=substep)
         self.state = None
 

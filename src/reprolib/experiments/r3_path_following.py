@@ -2,7 +2,8 @@
 steering-rate penalty and the time usage (notebooks ``r3/10`` ... ``r3/50``).
 
 A *run* is one A3C training of one :class:`RunSpec` with one seed, written to
-``data/r3/<name>/seed<k>/`` (one directory per configuration, so each stage owns its own outputs):
+``data/r3/<name>/seed<k>/`` (one directory per configuration, so each stage owns its own outputs; runs
+of a declared variant profile, :data:`PROFILES`, go to ``data/r3/<profile>/<name>/seed<k>/``):
 
 - ``episodes.csv`` -- the A3C episode records (:data:`reprolib.rl.a3c.RECORD_COLUMNS`) with ``run`` and
   ``seed``, without the wall-clock columns, which are in
@@ -23,6 +24,19 @@ same root (the checkpoint's config names its directory).
 Result tables hold no wall-clock numbers: :func:`split_timing` moves the columns of :data:`TIMING_COLUMNS`
 of a training table into its ``<table>_timing`` twin, keyed by run and seed.
 
+Profiles: declared variants
+---------------------------
+``table1`` is the report's protocol (Table 1's A3C settings) and the primary row of every comparison.
+``actor_lr_1e-4`` is a *declared variant*: everything as Table 1 but the actor's Adam learning rate,
+1e-4, the value of public continuous-action A3C code of the kind the report's design resembles (see
+``reports/r3.md``); with 1e-3 about half of our runs end with the tanh mean saturated. A profile is a
+set of :class:`~reprolib.rl.a3c.A3CConfig` overrides carried by every :class:`RunSpec` of the profile
+(:func:`specs_for`); its stages and artifacts carry the profile's ``suffix`` (``r3_20_car_from_scratch_lr1e4``).
+
+Collapse and success. Each training row carries ``collapsed`` (the one rule,
+:func:`reprolib.rl.diagnostics.collapsed`, read from the actor's logged saturation) and ``reaches_level``
+(the 50-episode moving average reaches :data:`FIXED_LEVEL`, the report's car plateau, at some episode).
+
 Convergence rule (section 5.5 needs "episodes to converge", the report gives no rule): the first episode
 at which the moving average (window :data:`WINDOW` episodes, in finishing order) of the scaled episode
 reward reaches :data:`LEVEL` x a target; the target is the run's own plateau (mean of its last
@@ -35,6 +49,7 @@ import dataclasses
 import math
 import shutil
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pandas as pd
@@ -47,7 +62,7 @@ from ..envs import path_following as pf
 from ..pipeline.artifacts import atomic_path
 from ..pipeline.params import notebook_params
 from ..pipeline.provenance import PROJECT_ROOT
-from ..rl import a3c
+from ..rl import a3c, diagnostics
 
 VEHICLE_ENVS = {"car": "reprolib/CarPath-v0", "ship": "reprolib/MarinerPath-v0"}
 VEHICLE_NAMES = {"car": "Manta", "ship": "Mariner"}   # the report's names (our car stands in for the Manta)
@@ -55,6 +70,7 @@ RUNS_DIR = "data/r3"
 WINDOW = 50
 LEVEL = 0.95
 PLATEAU_LAST = 100
+FIXED_LEVEL = 0.8     # the report's car plateau (section 5.1): a run reaching it "succeeds"
 STEPS_PER_EPISODE = pf.EPISODE_STEPS
 EPISODE_TIMING = a3c.TIMING_COLUMNS + ("elapsed_s",)   # wall-clock columns of a run's records
 RECORD_KEYS = ("run", "seed", "episode")
@@ -67,10 +83,35 @@ PERFORMANCE_START = {"car": {"offset": 5.0, "heading": math.radians(30.0)},
 
 
 @dataclasses.dataclass(frozen=True)
+class Profile:
+    """A set of A3C settings every run of a stage uses: ``label`` as reports show it, ``suffix`` of its
+    stages and artifacts ("" for the primary profile), ``a3c`` the :class:`~reprolib.rl.a3c.A3CConfig`
+    fields that differ from Table 1."""
+
+    label: str
+    suffix: str
+    a3c: tuple = ()
+
+
+PROFILES = {
+    "table1": Profile("Table 1", ""),
+    "actor_lr_1e-4": Profile("actor lr 1e-4 (declared variant)", "_lr1e4", (("actor_lr", 1e-4),)),
+}
+PRIMARY_PROFILE = "table1"
+# A3CConfig fields a spec may override; the others are set per run by the stage (env, seed, episodes, files)
+OVERRIDABLE = tuple(f.name for f in dataclasses.fields(a3c.A3CConfig)
+                    if f.name not in ("env_id", "env_kwargs", "seed", "max_episodes", "checkpoint_dir",
+                                      "checkpoint_every", "resume", "init_weights", "poll_s"))
+
+
+@dataclasses.dataclass(frozen=True)
 class RunSpec:
     """One training configuration. ``dt`` is the ship's control step (s; the car's is fixed at 0.1 s),
-    ``width`` the Gaussian reward's sigma in network units, ``beta`` the steering-rate penalty (eq. 34),
-    ``init_from`` the name of the run (same seed) whose final networks start this one."""
+    ``width`` the Gaussian reward's sigma in network units, ``beta`` the steering-rate penalty (eq. 34)
+    and ``penalty_per`` its reading (``"step"`` or ``"second"``, :mod:`reprolib.envs.path_following`),
+    ``init_from`` the name of the run (same seed and profile) whose final networks start this one,
+    ``a3c`` overrides of the A3C settings (a dict or ``(field, value)`` pairs, e.g. ``{"actor_lr": 1e-4}``;
+    fields: :data:`OVERRIDABLE`) and ``profile`` the directory the run is written under."""
 
     name: str
     vehicle: str
@@ -79,9 +120,21 @@ class RunSpec:
     width: float = pf.GAUSSIAN_WIDTH
     reward: str = "gaussian"
     beta: float = 0.0
+    penalty_per: str = "step"
     init_from: str | None = None
+    a3c: tuple = ()
+    profile: str = PRIMARY_PROFILE
 
     def __post_init__(self):
+        overrides = dict(self.a3c)
+        unknown = sorted(set(overrides) - set(OVERRIDABLE))
+        if unknown:
+            raise ValueError(f"unknown A3C override(s) {unknown} in run {self.name!r}; allowed: {', '.join(OVERRIDABLE)}")
+        object.__setattr__(self, "a3c", tuple(sorted(overrides.items())))
+        if self.profile not in PROFILES:
+            raise ValueError(f"unknown profile {self.profile!r}; allowed: {', '.join(PROFILES)}")
+        if self.penalty_per not in pf.PENALTY_READINGS:
+            raise ValueError(f"unknown penalty_per {self.penalty_per!r}; allowed: {', '.join(pf.PENALTY_READINGS)}")
         if self.vehicle not in VEHICLE_ENVS:
             raise ValueError(f"unknown vehicle {self.vehicle!r}; allowed: {', '.join(VEHICLE_ENVS)}")
         if self.path not in ("straight", "curved"):
@@ -95,7 +148,8 @@ class RunSpec:
 
     @property
     def env_kwargs(self) -> dict:
-        kwargs = {"path": self.path, "reward": self.reward, "width": self.width, "beta": self.beta}
+        kwargs = {"path": self.path, "reward": self.reward, "width": self.width, "beta": self.beta,
+                  "penalty_per": self.penalty_per}
         if self.vehicle == "ship":
             kwargs["dt"] = self.dt
         return kwargs
@@ -118,14 +172,27 @@ SPECS = {spec.name: spec for spec in (
     RunSpec("car_finetune", "car", init_from="ship_straight"),         # 5.3, Figures 31, 33
     RunSpec("car_straight_beta01", "car", beta=0.1),                   # 5.4, Figure 34
     RunSpec("ship_curved_beta04", "ship", path="curved", beta=0.4),    # 5.4, Figure 35
+    # eq. 34 read per second (|a_t - a_t-1| / dt): 10x the car's per-step penalty, 1/10 of the ship's
+    RunSpec("car_straight_beta01_per_s", "car", beta=0.1, penalty_per="second"),
+    RunSpec("ship_curved_beta04_per_s", "ship", path="curved", beta=0.4, penalty_per="second"),
 )}
+ProfileName = Literal[tuple(PROFILES)]
+
+
+def specs_for(profile: str) -> dict[str, RunSpec]:
+    """:data:`SPECS` under ``profile``: its A3C overrides and its run directories."""
+    if profile not in PROFILES:
+        raise ValueError(f"unknown profile {profile!r}; allowed: {', '.join(PROFILES)}")
+    return {name: dataclasses.replace(spec, a3c=PROFILES[profile].a3c, profile=profile) for name, spec in SPECS.items()}
 
 
 @notebook_params
 class CarFromScratchParams:
     """``r3/20_car_from_scratch`` (section 5.1)."""
     seed: NonNegativeInt = 0            # seed k of a run is seed + k
-    n_seeds: PositiveInt = 1            # straight-path seeds (paper profile: 3)
+    n_seeds: PositiveInt = 1            # straight-path seeds (paper profile: 3; declared variant: 5)
+    n_seeds_curved: PositiveInt = 1     # curved-path seeds (paper profile: 1; declared variant: 3)
+    profile: ProfileName = PRIMARY_PROFILE
     episodes_straight: PositiveInt = 12
     episodes_curved: PositiveInt = 12
     n_workers: PositiveInt = 2          # A3C worker processes
@@ -137,7 +204,9 @@ class CarFromScratchParams:
 class ShipFromScratchParams:
     """``r3/30_ship_from_scratch`` (section 5.2 and the reward shapes of section 5)."""
     seed: NonNegativeInt = 0
-    n_seeds: PositiveInt = 1            # straight-path (10 s) seeds (paper profile: 3)
+    n_seeds: PositiveInt = 1            # straight-path (10 s) seeds (paper profile: 3; declared variant: 5)
+    n_seeds_other: PositiveInt = 1      # seeds of the other runs (paper profile: 1; declared variant: 3)
+    profile: ProfileName = PRIMARY_PROFILE
     episodes: PositiveInt = 12          # per run
     n_workers: PositiveInt = 2
     snapshot_every: PositiveInt = 6
@@ -149,6 +218,7 @@ class TransferParams:
     """``r3/40_transfer_and_timing`` (sections 5.3 and 5.5, Table 2)."""
     seed: NonNegativeInt = 0
     n_seeds: PositiveInt = 1            # fine-tuned seeds; seed k starts from ship_straight seed k
+    profile: ProfileName = PRIMARY_PROFILE
     episodes: PositiveInt = 12          # car fine-tuning episodes
     n_workers: PositiveInt = 2
     snapshot_every: PositiveInt = 6
@@ -160,6 +230,8 @@ class TransferParams:
 class SteeringPenaltyParams:
     """``r3/50_steering_penalty`` (section 5.4)."""
     seed: NonNegativeInt = 0
+    n_seeds: PositiveInt = 1            # seeds per penalised run (paper profile: 1; declared variant: 3)
+    profile: ProfileName = PRIMARY_PROFILE
     episodes_car: PositiveInt = 12
     episodes_ship: PositiveInt = 12
     n_workers: PositiveInt = 2
@@ -171,8 +243,25 @@ def seeds_of(params, n_seeds: int | None = None) -> list[int]:
     return [params.seed + k for k in range(params.n_seeds if n_seeds is None else n_seeds)]
 
 
-def run_dir(root: Path | str, name: str, seed: int) -> Path:
-    return Path(root) / RUNS_DIR / name / f"seed{seed}"
+def runs_root(root: Path | str, profile: str = PRIMARY_PROFILE) -> Path:
+    """Where a profile's run directories live: ``data/r3`` (primary) or ``data/r3/<profile>``."""
+    if profile not in PROFILES:
+        raise ValueError(f"unknown profile {profile!r}; allowed: {', '.join(PROFILES)}")
+    base = Path(root) / RUNS_DIR
+    return base if profile == PRIMARY_PROFILE else base / profile
+
+
+def run_dir(root: Path | str, name: str, seed: int, profile: str = PRIMARY_PROFILE) -> Path:
+    return runs_root(root, profile) / name / f"seed{seed}"
+
+
+def seeds_on_disk(root: Path | str, name: str, profile: str = PRIMARY_PROFILE) -> list[int]:
+    """The seeds of run ``name`` that a stage has written (sorted); raises if there are none."""
+    seeds = sorted(int(d.name.removeprefix("seed")) for d in (runs_root(root, profile) / name).glob("seed*")
+                   if (d / "episodes.csv").exists())
+    if not seeds:
+        raise FileNotFoundError(f"no runs of {name} (profile {profile}) under {runs_root(root, profile)}: run its stage first")
+    return seeds
 
 
 def snapshot_name(episode: int) -> str:
@@ -180,8 +269,9 @@ def snapshot_name(episode: int) -> str:
 
 
 def config_for(spec: RunSpec, seed: int, n_workers: int, episodes: int, **kwargs) -> a3c.A3CConfig:
-    return a3c.A3CConfig(env_id=spec.env_id, env_kwargs=spec.env_kwargs, n_workers=n_workers,
-                         max_episodes=episodes, seed=seed, **kwargs)
+    """The A3C settings of one run: Table 1, the stage's worker count, then ``spec``'s overrides."""
+    return a3c.A3CConfig(**{"env_id": spec.env_id, "env_kwargs": spec.env_kwargs, "n_workers": n_workers,
+                            "max_episodes": episodes, "seed": seed, **kwargs, **dict(spec.a3c)})
 
 
 def _save_actor(path: Path, actor: a3c.Actor) -> None:
@@ -196,10 +286,10 @@ def train_run(spec: RunSpec, seed: int, episodes: int, n_workers: int, root: Pat
     if episodes < 1 or snapshot_every < 1 or n_workers < 1:
         raise ValueError(f"episodes, snapshot_every and n_workers must be >= 1, got {episodes}, "
                          f"{snapshot_every}, {n_workers}")
-    out = run_dir(root, spec.name, seed)
+    out = run_dir(root, spec.name, seed, spec.profile)
     init = None
     if spec.init_from is not None:
-        init = a3c.checkpoint_path(run_dir(root, spec.init_from, seed))
+        init = a3c.checkpoint_path(run_dir(root, spec.init_from, seed, spec.profile))
         if not init.exists():
             raise FileNotFoundError(f"run {spec.name} starts from {spec.init_from} seed {seed}, but {init} "
                                     f"does not exist: run that stage first")
@@ -248,10 +338,10 @@ def load_actor_weights(path: Path | str) -> a3c.Actor:
     return actor
 
 
-def load_records(root: Path | str, name: str, seed: int) -> pd.DataFrame:
+def load_records(root: Path | str, name: str, seed: int, profile: str = PRIMARY_PROFILE) -> pd.DataFrame:
     """A run's episode records as :func:`train_run` returned them (``episodes.csv`` joined with
     ``episodes_timing.csv``)."""
-    path = run_dir(root, name, seed) / "episodes.csv"
+    path = run_dir(root, name, seed, profile) / "episodes.csv"
     if not path.exists():
         raise FileNotFoundError(f"no records of run {name} seed {seed} at {path}: run its stage first")
     results, timing = pd.read_csv(path), pd.read_csv(path.with_name("episodes_timing.csv"))
@@ -259,13 +349,13 @@ def load_records(root: Path | str, name: str, seed: int) -> pd.DataFrame:
     return results.merge(timing, on=list(RECORD_KEYS), how="left", validate="one_to_one")[columns]
 
 
-def final_actor(root: Path | str, name: str, seed: int) -> a3c.Actor:
-    return load_actor_weights(a3c.checkpoint_path(run_dir(root, name, seed)))
+def final_actor(root: Path | str, name: str, seed: int, profile: str = PRIMARY_PROFILE) -> a3c.Actor:
+    return load_actor_weights(a3c.checkpoint_path(run_dir(root, name, seed, profile)))
 
 
-def snapshots(root: Path | str, name: str, seed: int) -> dict[int, Path]:
+def snapshots(root: Path | str, name: str, seed: int, profile: str = PRIMARY_PROFILE) -> dict[int, Path]:
     """``episode -> actor snapshot`` of a run, in episode order."""
-    paths = sorted(run_dir(root, name, seed).glob("actor_ep*.pt"))
+    paths = sorted(run_dir(root, name, seed, profile).glob("actor_ep*.pt"))
     return {int(p.stem.removeprefix("actor_ep")): p for p in paths}
 
 
@@ -299,6 +389,29 @@ def repeatability_note(n_workers: int) -> str:
             "scheduler, so the same seed gives different runs (n_workers = 1 is deterministic).")
 
 
+def titled(title: str, profile: str) -> str:
+    """A figure title naming the profile of its runs when it is not the primary one."""
+    return title if profile == PRIMARY_PROFILE else f"{title} [{PROFILES[profile].label}]"
+
+
+def runs_of(records: dict, name: str) -> dict[int, pd.DataFrame]:
+    """``seed -> records`` of run ``name`` in a ``(name, seed) -> records`` dict, in insertion order."""
+    return {seed: r for (n, seed), r in records.items() if n == name}
+
+
+def curve_entry(records: dict, name: str, label: str, color: str) -> tuple:
+    """A :func:`reprolib.plotting.r3.training_curves` entry for run ``name``: the scaled rewards per
+    seed and each seed's collapse flag (the one rule)."""
+    runs = runs_of(records, name)
+    return (label, [r.scaled_reward.to_numpy() for r in runs.values()], color,
+            [diagnostics.collapsed(r) for r in runs.values()])
+
+
+def plateaus(records: dict, name: str) -> dict[int, float]:
+    """``seed -> plateau`` of run ``name`` (for picking the run a performance figure shows)."""
+    return {seed: plateau(r.scaled_reward.to_numpy()) for seed, r in runs_of(records, name).items()}
+
+
 # -------------------------------------------------------------------------------- curves and rules
 
 def moving_average(values, window: int = WINDOW) -> np.ndarray:
@@ -330,6 +443,14 @@ def convergence_episode(scaled_reward, target: float, level: float = LEVEL, wind
     The first ``window - 1`` episodes are not eligible (their average is over fewer episodes)."""
     ma = moving_average(scaled_reward, window)
     hit = np.flatnonzero(ma[window - 1:] >= level * target)
+    return float(hit[0] + window) if len(hit) else float("nan")
+
+
+def episodes_to_level(scaled_reward, level: float = FIXED_LEVEL, window: int = WINDOW) -> float:
+    """Episodes until the ``window``-episode moving average of the scaled reward first reaches the fixed
+    ``level`` (NaN if never): success, and a sensitivity check of the plateau-relative rule above."""
+    ma = moving_average(scaled_reward, window)
+    hit = np.flatnonzero(ma[window - 1:] >= level)
     return float(hit[0] + window) if len(hit) else float("nan")
 
 
@@ -394,9 +515,9 @@ def path_of(spec: RunSpec):
 
 
 def training_row(spec: RunSpec, records: pd.DataFrame, target: float | None = None) -> dict:
-    """Summary of one run's curve: plateau and episodes to converge; and its wall clock
-    (:data:`TIMING_COLUMNS`, which :func:`split_timing` moves out of result tables): elapsed seconds to
-    converge and in all, mean seconds per worker step, :func:`cpu_share`."""
+    """Summary of one run's curve: plateau and episodes to converge, the collapse flag and success
+    (module docstring); and its wall clock (:data:`TIMING_COLUMNS`, which :func:`split_timing` moves out
+    of result tables): elapsed seconds to converge and in all, mean seconds per worker step, :func:`cpu_share`."""
     scaled = records.scaled_reward.to_numpy()
     own = plateau(scaled)
     episodes = convergence_episode(scaled, own if target is None else target)
@@ -406,6 +527,9 @@ def training_row(spec: RunSpec, records: pd.DataFrame, target: float | None = No
             "beta": spec.beta, "init_from": spec.init_from or "", "seed": int(records.seed.iloc[0]),
             "episodes": len(records), "first_50": float(scaled[:WINDOW].mean()), "plateau": own,
             "target": own if target is None else target, "episodes_to_converge": episodes,
+            "reaches_level": bool(np.isfinite(episodes_to_level(scaled))),
+            "final_share_saturated": diagnostics.final_share_saturated(records),
+            "collapsed": diagnostics.collapsed(records), "profile": spec.profile,
             "elapsed_to_converge_s": wall, "elapsed_s": float(records.elapsed_s.iloc[-1]),
             "step_s": float(records.step_s.mean()), "cpu_share": cpu_share(records),
             "n_workers": int(records.worker.nunique())}
@@ -447,7 +571,9 @@ def transfer_timing(car: pd.DataFrame, ship: pd.DataFrame, finetune: pd.DataFram
     step of each vehicle with the runs' worker count (Table 2, measured side by side); ``paper``:
     ``r3_transfer_learning_timing``.
 
-    Per scenario: episodes to converge (mean over seeds), steps per worker (episodes x 300 / workers),
+    Only healthy runs (``collapsed`` false) enter: a collapsed run's "episodes to converge" measures
+    how fast it reached its own low plateau. ``runs_used`` names the seeds used out of those given.
+    Per scenario: episodes to converge (mean over the healthy seeds), steps per worker (episodes x 300 / workers),
     times ``step_cost`` = ``total_time_s`` (the report's formula, with its Table 2 per-step cost); the
     measured elapsed seconds of our runs until convergence (``measured_s``, mean over seeds; on a shared
     machine it includes the contention, see ``cpu_share`` of the ``*_training_timing`` tables); and
@@ -456,22 +582,26 @@ def transfer_timing(car: pd.DataFrame, ship: pd.DataFrame, finetune: pd.DataFram
     ship_s_per_step = price["ship"].total_time_s / (price["ship"].episodes * STEPS_PER_EPISODE / 8)
     paper_cost = {"car": (price["car"].threads, price["car"].seconds_per_step), "ship": (8, ship_s_per_step)}
     rows = []
-    for scenario, vehicle, df in ((paper.scenario[0], "car", car), (paper.scenario[1], "ship", ship),
-                                  (paper.scenario[2], "car", finetune)):
-        episodes = float(df.episodes_to_converge.mean())
-        workers = int(df.n_workers.iloc[0])
+    for scenario, vehicle, given in ((paper.scenario[0], "car", car), (paper.scenario[1], "ship", ship),
+                                     (paper.scenario[2], "car", finetune)):
+        df = given[~given.collapsed.astype(bool)]
+        used = ", ".join(str(s) for s in df.seed) or "none"
+        episodes = float(df.episodes_to_converge.mean()) if len(df) else float("nan")
+        workers = int(given.n_workers.iloc[0])
         threads, cost = paper_cost[vehicle]
         steps_per_thread = episodes * STEPS_PER_EPISODE / workers
         rows.append({"scenario": scenario, "vehicle": VEHICLE_NAMES[vehicle], "episodes": episodes,
                      "episodes_sd": float(df.episodes_to_converge.std(ddof=1)) if len(df) > 1 else float("nan"),
-                     "n_seeds": len(df), "steps_per_episode": STEPS_PER_EPISODE, "threads": workers,
+                     "n_seeds": len(df), "runs_used": f"healthy seeds {used} of {len(given)}",
+                     "steps_per_episode": STEPS_PER_EPISODE, "threads": workers,
                      "steps_per_thread": steps_per_thread, "seconds_per_step": float(step_cost[vehicle]),
                      "total_time_s": steps_per_thread * float(step_cost[vehicle]),
-                     "measured_s": float(df.elapsed_to_converge_s.mean()),
+                     "measured_s": float(df.elapsed_to_converge_s.mean()) if len(df) else float("nan"),
                      "paper_priced_total_s": episodes * STEPS_PER_EPISODE / threads * cost})
     total = {k: rows[1][k] + rows[2][k] for k in ("total_time_s", "measured_s", "paper_priced_total_s")}
     rows.append({"scenario": paper.scenario[3], "vehicle": "Mariner then Manta", **total})
-    cols = ["scenario", "vehicle", "episodes", "episodes_sd", "n_seeds", "steps_per_episode", "threads",
+    rows[-1]["runs_used"] = f"{rows[1]['runs_used']} (ship); {rows[2]['runs_used']} (fine-tune)"
+    cols = ["scenario", "vehicle", "episodes", "episodes_sd", "n_seeds", "runs_used", "steps_per_episode", "threads",
             "steps_per_thread", "seconds_per_step", "total_time_s", "measured_s", "paper_priced_total_s"]
     return pd.DataFrame(rows)[cols]
 

@@ -1,15 +1,18 @@
 """R3's result facts (``data/paper_values/r3_results_facts.csv``: the numbers sections 5.1-5.5 state in
 the text) beside ours, from the metrics and timings of ``r3/40`` (notebook ``r3/40_transfer_and_timing``),
-and the diagnosis of every A3C run of r3/20-r3/40: did it learn, and did its policy collapse?"""
+and the diagnosis of an A3C run: did it learn, and did its policy collapse (``r3/70``)?"""
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from pydantic import NonNegativeInt, PositiveInt
 
-from .r3_path_following import PLATEAU_LAST, SPECS, WINDOW, moving_average, paper_table, plateau
+from ..pipeline.params import notebook_params
+from ..rl import diagnostics
+from . import r3_path_following as rpf
+from .r3_path_following import FIXED_LEVEL, SPECS, episodes_to_level, moving_average, paper_table, plateau
 
-FIXED_LEVEL = 0.8     # the report's car plateau (section 5.1), for episodes_to_level
-SATURATED = 0.97      # last-100-episode mean |action| of a saturated (collapsed) policy
+DIAGNOSIS_KEYS = ("profile", "run", "seed")   # the key of a run in run_diagnosis
 
 # fact key of the paper table -> (our metric, how ours is defined)
 OURS = {
@@ -49,27 +52,85 @@ def result_facts(metrics: dict, timings: dict) -> tuple[pd.DataFrame, pd.DataFra
     return facts[~timed].reset_index(drop=True), facts[timed].reset_index(drop=True)
 
 
-def episodes_to_level(scaled_reward, level: float, window: int = WINDOW) -> float:
-    """Episodes until the ``window``-episode moving average of the scaled reward first reaches the fixed
-    ``level`` (NaN if never): a sensitivity check of the plateau-relative rule of ``r3_path_following``."""
-    ma = moving_average(scaled_reward, window)
-    hit = np.flatnonzero(ma[window - 1:] >= level)
-    return float(hit[0] + window) if len(hit) else float("nan")
-
-
-def collapse_table(records: dict, level: float = FIXED_LEVEL) -> pd.DataFrame:
-    """Per run and seed (``records``: ``(run, seed) -> episode records``): the best 50-episode moving
-    average of the scaled reward, the plateau (last 100), the mean |action| of the last 100 episodes,
-    episodes to the fixed ``level``, and ``collapsed``: the policy ended saturated (last-100 mean |a| >=
-    :data:`SATURATED`) on a plateau below half its best -- the tanh mean stuck at +-1, from which the
-    gradient through tanh cannot bring it back."""
+def run_diagnosis(records: dict, level: float = FIXED_LEVEL) -> pd.DataFrame:
+    """One row per run (``records``: ``(profile, run, seed) -> episode records``, :data:`DIAGNOSIS_KEYS`): the best 50-episode moving average
+    of the scaled reward, the plateau (last 100), episodes to the fixed ``level`` and ``reaches_level``
+    (success), the actor's state over the last 100 episodes (mean |pre-tanh mean|, mean sigma, share of
+    saturated steps) and its update sizes (median ``update_shift`` of the first and the last 100
+    episodes), and ``collapsed``: :func:`reprolib.rl.diagnostics.collapsed`, the one collapse rule."""
     rows = []
-    for (run, seed), r in records.items():
+    for key, r in records.items():
         scaled = r.scaled_reward.to_numpy()
-        peak = float(moving_average(scaled).max())
-        final_action = float(r.mean_abs_action.to_numpy()[-PLATEAU_LAST:].mean())
-        plateau_value = plateau(scaled)
-        rows.append({"run": run, "seed": seed, "episodes": len(r), "peak_moving_average": peak, "plateau": plateau_value,
-                     "final_mean_abs_action": final_action, f"episodes_to_{level:g}": episodes_to_level(scaled, level),
-                     "collapsed": bool(final_action >= SATURATED and plateau_value < 0.5 * peak)})
+        last = r.iloc[-diagnostics.LAST_EPISODES:]
+        steps = episodes_to_level(scaled, level)
+        rows.append({**dict(zip(DIAGNOSIS_KEYS, key)), "episodes": len(r),
+                     "peak_moving_average": float(moving_average(scaled).max()), "plateau": plateau(scaled),
+                     f"episodes_to_{level:g}": steps, "reaches_level": bool(np.isfinite(steps)),
+                     "final_mean_abs_action": float(last.mean_abs_action.mean()),
+                     "final_mean_abs_pre_tanh": float(last.mean_abs_pre_tanh.mean()),
+                     "final_mean_sigma": float(last.mean_sigma.mean()),
+                     "final_share_saturated": diagnostics.final_share_saturated(r),
+                     "early_update_shift": float(r.update_shift.iloc[:diagnostics.LAST_EPISODES].median()),
+                     "late_update_shift": float(last.update_shift.median()),
+                     "collapsed": diagnostics.collapsed(r)})
     return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------- every run of every profile (r3/70)
+
+# the runs of r3/20-r3/50 (SPECS) and of the r3/60 ablations, each under its profile / variant
+ABLATION_RUN = "{base_run} (r3/60)"
+# the comparison of the declared variants on the two tasks that have them: (label, profile, run) per task
+SIDE_BY_SIDE = {
+    "car_straight": (("Table 1", "table1", "car_straight"),
+                     ("actor lr 1e-4 (declared variant)", "actor_lr_1e-4", "car_straight"),
+                     ("1 worker (declared variant)", "one_worker", "car_straight (r3/60)")),
+    "ship_straight": (("Table 1", "table1", "ship_straight"),
+                      ("actor lr 1e-4 (declared variant)", "actor_lr_1e-4", "ship_straight"),
+                      ("1 worker (declared variant)", "one_worker", "ship_straight (r3/60)")),
+}
+
+
+def collect_runs(root, profiles=None) -> dict:
+    """``(profile, run, seed) -> episode records`` of every A3C run on disk under ``root``: the runs of
+    r3/20-r3/50 in each profile (:data:`~reprolib.experiments.r3_path_following.PROFILES`) and the r3/60
+    ablations (profile = the ablation's variant, run = ``"<base run> (r3/60)"``)."""
+    from . import r3_a3c_stability as stability   # it imports this module: import at call time
+
+    runs = {}
+    for profile in profiles or rpf.PROFILES:
+        for name in SPECS:
+            if (rpf.runs_root(root, profile) / name).exists():
+                for seed in rpf.seeds_on_disk(root, name, profile):
+                    runs[(profile, name, seed)] = rpf.load_records(root, name, seed, profile)
+    for base_run in stability.BASE_RUNS:
+        if stability.records_files(root, base_run)[0].exists():
+            records = stability.load_records(root, base_run)
+            for (variant, seed), r in records.groupby(list(stability.RUN_KEYS), sort=False):
+                runs[(variant, ABLATION_RUN.format(base_run=base_run), int(seed))] = r.reset_index(drop=True)
+    return runs
+
+
+def side_by_side(aggregates: pd.DataFrame, diagnosis: pd.DataFrame) -> pd.DataFrame:
+    """The declared variants beside Table 1 on car straight and Mariner straight: one row per (task,
+    variant) with the runs' aggregates (:func:`reprolib.common.run_aggregates.aggregate_table` rows keyed
+    by ``profile, run``) and the median logged actor state (update shift early, share saturated late)."""
+    rows = []
+    agg = aggregates.set_index(["profile", "run"])
+    for task, entries in SIDE_BY_SIDE.items():
+        for label, profile, run in entries:
+            if (profile, run) not in agg.index:
+                continue
+            d = diagnosis[(diagnosis.profile == profile) & (diagnosis.run == run)]
+            rows.append({"task": task, "variant": label, "profile": profile, "run": run, **agg.loc[(profile, run)].to_dict(),
+                         "median_early_update_shift": float(d.early_update_shift.median()),
+                         "median_final_share_saturated": float(d.final_share_saturated.median())})
+    return pd.DataFrame(rows)
+
+
+@notebook_params
+class RunsParams:
+    """``r3/70_a3c_runs``."""
+    bootstrap_reps: PositiveInt = 2000     # bootstrap replicates of every interval
+    seed: NonNegativeInt = 0               # of the bootstrap
+    output_root: str = "scratch"

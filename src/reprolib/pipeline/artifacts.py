@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import time
 from pathlib import Path
 from typing import Sequence
@@ -101,11 +102,18 @@ def stage_name(notebook: str | Path) -> str:
 
 
 class Run:
-    """The artifacts of one notebook execution, all stamped with the same provenance."""
+    """The artifacts of one notebook execution, all stamped with the same provenance.
 
-    def __init__(self, notebook: str, params, seed: int | None, root: Path | str = "."):
+    ``suffix`` (e.g. ``"_lr1e4"``) marks a second stage of the same notebook (a declared variant): the
+    stage is ``<notebook stage><suffix>`` (its ``params.yaml`` section and metrics files), and every table,
+    figure and array name the notebook passes gets the suffix, so the two stages never share an output."""
+
+    def __init__(self, notebook: str, params, seed: int | None, root: Path | str = ".", suffix: str = ""):
+        if suffix and not re.fullmatch(r"_[a-z0-9_]+", suffix):
+            raise ValueError(f"suffix must be '' or '_' followed by lower-case letters, digits, '_'; got {suffix!r}")
         self.notebook = str(notebook)
-        self.name = stage_name(notebook)
+        self.suffix = suffix
+        self.name = stage_name(notebook) + suffix
         self.params = params
         self.seed = seed
         self.root = Path(root)
@@ -114,6 +122,11 @@ class Run:
 
     def path(self, relative: str | Path) -> Path:
         return self.root / relative
+
+    def _named(self, name: str) -> str:
+        """An artifact name with this run's suffix (before an extension such as ``.gif``)."""
+        stem, dot, ext = name.partition(".")
+        return f"{stem}{self.suffix}{dot}{ext}"
 
     def stamp(self, path: Path, **extra) -> Path:
         """Write the provenance sidecar of an artifact written by other means (e.g. a dataset saver)."""
@@ -125,11 +138,12 @@ class Run:
         return path
 
     def table(self, df: pd.DataFrame, name: str, float_format: str = "%.6g", caption: str = "") -> Path:
-        """Write ``reports/tables/<name>.csv`` and a Markdown twin ``<name>.md``."""
-        csv = self.path(f"{TABLES}/{name}.csv")
+        """Write ``reports/tables/<name>.csv`` and a Markdown twin ``<name>.md`` that opens with the caption."""
+        csv = self.path(f"{TABLES}/{self._named(name)}.csv")
         with atomic_path(csv) as tmp:
             df.to_csv(tmp, index=False, float_format=float_format, lineterminator="\n")
-        write_text(csv.with_suffix(".md"), df.to_markdown(index=False, floatfmt=float_format[1:]) + "\n")
+        table = df.to_markdown(index=False, floatfmt=float_format[1:]) + "\n"
+        write_text(csv.with_suffix(".md"), f"{caption}\n\n{table}" if caption else table)
         return self.stamp(csv, caption=caption)
 
     def figure(self, fig, name: str, caption: str) -> Path:
@@ -140,7 +154,7 @@ class Run:
         if label:
             title = fig.get_suptitle()
             fig.suptitle(f"{title}  [{label}]" if title else f"[{label}]")
-        png = self.path(f"{FIGURES}/{name}.png")
+        png = self.path(f"{FIGURES}/{self._named(name)}.png")
         with atomic_path(png) as tmp:
             fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None})
         return self.stamp(png, caption=caption)
@@ -167,5 +181,5 @@ class Run:
 
     def arrays(self, name: str, **arrays) -> Path:
         """Write NumPy arrays to ``data/<name>.npz`` (uncompressed, keys as given)."""
-        npz = write_npz(self.path(f"data/{name}.npz"), {k: np.asarray(v) for k, v in arrays.items()})
+        npz = write_npz(self.path(f"data/{self._named(name)}.npz"), {k: np.asarray(v) for k, v in arrays.items()})
         return self.stamp(npz, arrays={k: list(np.shape(v)) for k, v in arrays.items()})

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import yaml
 
-from .artifacts import BENCHMARKS, FIGURES, METRICS, TABLES
+from .artifacts import BENCHMARKS, FIGURES, METRICS, TABLES, stage_name
 from .deps import module_file, source_closure, source_text
 from .provenance import PROJECT_ROOT
 
@@ -46,7 +46,9 @@ class Plot:
 
 @dataclasses.dataclass(frozen=True)
 class Stage:
-    """One DVC stage. ``name`` is also its ``params.yaml`` section (notebook stages)."""
+    """One DVC stage. ``name`` is also its ``params.yaml`` section (notebook stages). A second stage of
+    the same notebook (a declared variant) is named ``<notebook's stage><suffix>`` and its artifacts
+    carry the suffix (:func:`variant_of`, ``reprolib.pipeline.Run``)."""
     name: str
     notebook: str | None = None              # notebooks/<report>/<NN>_<topic>.ipynb
     scripts: tuple[str, ...] = ()            # benchmark stage: "benchmarks/x.py --flag ${benchmarks.key}"
@@ -86,7 +88,17 @@ class Stage:
                 + [f"{BENCHMARKS}/{b}.json" for b in self.benchmarks])
 
 
-STAGES: tuple[Stage, ...] = (
+def variant_of(primary: Stage, suffix: str, data: tuple[str, ...], inputs: tuple[str, ...]) -> Stage:
+    """``primary``'s notebook as a second stage: its name, tables and figures with ``suffix``, its own
+    ``data`` and ``inputs`` (the variant's runs live elsewhere)."""
+    named = lambda names: tuple(f"{Path(n).stem}{suffix}{Path(n).suffix}" for n in names)
+    return dataclasses.replace(primary, name=primary.name + suffix, data=data, inputs=inputs, tables=named(primary.tables),
+                               timing_tables=named(primary.timing_tables), figures=named(primary.figures), plots=())
+
+
+R3_LR = "data/r3/actor_lr_1e-4"     # runs of the declared variant profile (r3_path_following.PROFILES)
+
+_PRIMARY: tuple[Stage, ...] = (
     Stage(
         "r1_10_cartpole_lqr",
         notebook="notebooks/r1/10_cartpole_lqr.ipynb",
@@ -174,10 +186,9 @@ STAGES: tuple[Stage, ...] = (
     Stage(
         "r3_40_transfer_and_timing",
         notebook="notebooks/r3/40_transfer_and_timing.ipynb",
-        inputs=("data/r3/ship_straight", "data/r3/car_straight", "data/r3/car_curved", "data/r3/ship_curved",
-                "data/r3/ship_straight_1s", "data/r3/ship_straight_narrow", "data/r3/ship_straight_uniform"),
+        inputs=("data/r3/ship_straight", "data/r3/car_straight", "data/r3/car_curved"),
         data=("data/r3/car_finetune",),
-        tables=("r3_transfer_training", "r3_transfer_performance", "r3_results_facts", "r3_a3c_run_diagnosis"),
+        tables=("r3_transfer_training", "r3_transfer_performance", "r3_results_facts"),
         timing_tables=("r3_transfer_training_timing", "r3_results_facts_timing", "r3_table2_timing_per_step",
                        "r3_transfer_learning_timing"),
         figures=("r3_fig31_finetune_training", "r3_fig32_zero_shot_transfer", "r3_fig33_finetuned_performance"),
@@ -187,10 +198,11 @@ STAGES: tuple[Stage, ...] = (
         "r3_50_steering_penalty",
         notebook="notebooks/r3/50_steering_penalty.ipynb",
         inputs=("data/r3/car_straight", "data/r3/ship_curved"),
-        data=("data/r3/car_straight_beta01", "data/r3/ship_curved_beta04"),
+        data=("data/r3/car_straight_beta01", "data/r3/ship_curved_beta04", "data/r3/car_straight_beta01_per_s",
+              "data/r3/ship_curved_beta04_per_s"),
         tables=("r3_penalty_training", "r3_penalty_performance"),
         timing_tables=("r3_penalty_training_timing",),
-        figures=("r3_fig34_steering_penalty_car", "r3_fig35_penalty_circling_ship"),
+        figures=("r3_fig34_steering_penalty_car", "r3_fig35_penalty_circling_ship", "r3_fig35_penalty_circling_ship_per_s"),
     ),
     Stage(
         "r3_60_a3c_stability",
@@ -199,6 +211,45 @@ STAGES: tuple[Stage, ...] = (
         tables=("r3_a3c_stability_runs", "r3_a3c_stability"),
         timing_tables=("r3_a3c_stability_runs_timing",),
         figures=("r3_a3c_stability_curves",),
+    ),
+    Stage(
+        "r3_60_a3c_stability_car",
+        notebook="notebooks/r3/60_a3c_stability.ipynb",
+        data=("data/r3/a3c_stability_car",),
+        tables=("r3_a3c_stability_runs_car", "r3_a3c_stability_car"),
+        timing_tables=("r3_a3c_stability_runs_timing_car",),
+        figures=("r3_a3c_stability_curves_car",),
+    ),
+)
+
+
+def _by_name(name: str) -> Stage:
+    return next(s for s in _PRIMARY if s.name == name)
+
+
+def _lr(name: str, runs: tuple[str, ...], reads: tuple[str, ...] = ()) -> Stage:
+    """The actor-lr-1e-4 declared-variant stage of an R3 notebook: its runs under data/r3/actor_lr_1e-4."""
+    return variant_of(_by_name(name), "_lr1e4", tuple(f"{R3_LR}/{r}" for r in runs), tuple(f"{R3_LR}/{r}" for r in reads))
+
+
+_R3_SHIP_RUNS = ("ship_straight", "ship_curved", "ship_straight_1s", "ship_straight_narrow", "ship_straight_uniform")
+_R3_VARIANTS: tuple[Stage, ...] = (
+    _lr("r3_20_car_from_scratch", ("car_straight", "car_curved")),
+    _lr("r3_30_ship_from_scratch", _R3_SHIP_RUNS),
+    _lr("r3_40_transfer_and_timing", ("car_finetune",), ("ship_straight", "car_straight", "car_curved")),
+    _lr("r3_50_steering_penalty", ("car_straight_beta01", "ship_curved_beta04", "car_straight_beta01_per_s",
+                                   "ship_curved_beta04_per_s"), ("car_straight", "ship_curved")),
+)
+_R3_RUN_DATA = tuple(d for s in _PRIMARY + _R3_VARIANTS if s.name.startswith(("r3_2", "r3_3", "r3_4", "r3_5", "r3_6"))
+                     for d in s.data)
+
+STAGES: tuple[Stage, ...] = _PRIMARY + _R3_VARIANTS + (
+    Stage(
+        "r3_70_a3c_runs",
+        notebook="notebooks/r3/70_a3c_runs.ipynb",
+        inputs=_R3_RUN_DATA,
+        tables=("r3_a3c_run_diagnosis", "r3_a3c_aggregates", "r3_a3c_variants_side_by_side"),
+        figures=("r3_a3c_update_sizes",),
     ),
     Stage(
         "benchmarks",
@@ -243,11 +294,17 @@ def stage(name: str) -> Stage:
     raise KeyError(f"unknown stage {name!r}; stages: {', '.join(s.name for s in STAGES)}")
 
 
+def stages_of_notebook(notebook: str) -> list[Stage]:
+    """The stages that run ``notebook``: its own (named after it) first, then its declared variants."""
+    matches = sorted((s for s in STAGES if s.notebook == notebook), key=lambda s: s.name != stage_name(notebook))
+    if not matches or matches[0].name != stage_name(notebook):
+        raise KeyError(f"{notebook} has no stage named {stage_name(notebook)!r}")
+    return matches
+
+
 def stage_of_notebook(notebook: str) -> Stage:
-    matches = [s for s in STAGES if s.notebook == notebook]
-    if len(matches) != 1:
-        raise KeyError(f"{notebook} is run by {len(matches)} stages, expected exactly one")
-    return matches[0]
+    """The notebook's own stage (named after it)."""
+    return stages_of_notebook(notebook)[0]
 
 
 def prerequisites(s: Stage) -> list[str]:
@@ -298,7 +355,8 @@ def missing_deps(stages: dict, root: Path = PROJECT_ROOT) -> dict[str, list[str]
 
 def _cmd(s: Stage) -> str | list[str]:
     if s.notebook:
-        return f"python -m reprolib.pipeline.run_notebook {s.notebook}"
+        own = s.name == stage_name(s.notebook)
+        return f"python -m reprolib.pipeline.run_notebook {s.notebook}" + ("" if own else f" {s.name}")
     return [f"python {script}" for script in s.scripts]
 
 

@@ -92,6 +92,18 @@ tested): nothing else in a run depends on the clock (checkpoints are taken every
 *episodes*). Resuming reseeds the workers (the ``start`` key), so a resumed run is deterministic given the
 checkpoint but is not the uninterrupted run.
 
+Per-update diagnostics (is the policy collapsing?)
+-------------------------------------------------
+Each update also logs, over the states of its segment, the actor's pre-tanh mean ``z`` (``mu = tanh(z)``)
+*before* the step: ``mean_abs_pre_tanh`` (mean ``|z|``), ``mean_sigma``, ``share_saturated`` (share of
+states with ``|tanh(z)| >`` :data:`SATURATION`: the mean action at the edge of the box, where the
+gradient through tanh vanishes) and ``update_shift``, the mean ``|z_after - z|`` of the same states
+under the global actor right after the optimiser step (with several workers it includes the steps
+the others landed since the sync). An episode's record holds the step-weighted mean over its updates
+(one update per episode with the default ``t_max``). Computing them costs one extra actor forward pass
+per update, which is subtracted from the episode's wall and CPU times. The collapse rule that reads
+them is :func:`reprolib.rl.diagnostics.collapsed`.
+
 Timing (Table 2 of the report)
 ------------------------------
 Each episode record carries per-step means (wall clock): ``env_s`` (``env.step`` only: the simulation),
@@ -131,8 +143,12 @@ START_METHODS = ("forkserver", "spawn", "fork")
 DEFAULT_START_METHOD = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
 CHECKPOINT_NAME = "a3c_latest.pt"
 PHASE_COLUMNS = ("action_s", "simulation_s", "sensors_s")
+# the actor's state over an episode's updates (see "Per-update diagnostics" in the module docstring)
+DIAGNOSTIC_COLUMNS = ("mean_abs_pre_tanh", "mean_sigma", "share_saturated", "update_shift")
+SATURATION = 0.99   # |tanh(z)| above this: the mean action sits at the edge of the box
 RECORD_COLUMNS = ("episode", "worker", "worker_episode", "reward", "scaled_reward", "steps", "wall_s",
-                  "episode_s", "mean_abs_action", "algorithm_s", "env_s", "step_s", "cpu_s") + PHASE_COLUMNS
+                  "episode_s", "mean_abs_action", "algorithm_s", "env_s", "step_s", "cpu_s") + PHASE_COLUMNS \
+    + DIAGNOSTIC_COLUMNS
 # the wall-clock columns of a record: they vary run to run, so checkpoints and result files leave them out
 TIMING_COLUMNS = ("wall_s", "episode_s", "algorithm_s", "env_s", "step_s", "cpu_s") + PHASE_COLUMNS
 
@@ -224,8 +240,13 @@ class Actor(nn.Module):
         self.sigma_eps = float(sigma_eps)
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        z, sigma = self.pre_tanh(obs)
+        return torch.tanh(z), sigma
+
+    def pre_tanh(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(z, sigma)`` with ``mu = tanh(z)``: ``|z|`` of a few units means the mean sits at the box edge."""
         h = self.trunk(obs)
-        return torch.tanh(self.mu(h)), F.softplus(self.sigma(h)) + self.sigma_eps
+        return self.mu(h), F.softplus(self.sigma(h)) + self.sigma_eps
 
     @torch.no_grad()
     def act(self, obs, deterministic: bool = True, generator: torch.Generator | None = None) -> np.ndarray:
@@ -328,7 +349,8 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
         worker_episode = 0
         while _reserve_episode(counter, config.max_episodes):
             t_start, cpu_start = time.perf_counter(), time.process_time()
-            env_time, steps, reward_sum, abs_action_sum = 0.0, 0, 0.0, 0.0
+            env_time, steps, reward_sum, abs_action_sum, diag_time = 0.0, 0, 0.0, 0.0, 0.0
+            diag = dict.fromkeys(DIAGNOSTIC_COLUMNS, 0.0)
             obs, _ = env.reset(seed=int(seeds[1]) if worker_episode == 0 else None)
             phases_start = dict(phases) if phases is not None else None
             episode_over = False
@@ -364,7 +386,8 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
                     returns.append(R)
                 returns = torch.tensor(returns[::-1], dtype=torch.float32)
                 values = critic(s_batch)                             # lines 17-18, batched
-                mu, sigma = actor(s_batch)
+                z, sigma = actor.pre_tanh(s_batch)
+                mu = torch.tanh(z)
                 advantage = (returns - values).detach()
                 log_prob = gaussian_log_prob(a_batch, mu, sigma).sum(-1)
                 entropy = gaussian_entropy(sigma).sum(-1)
@@ -388,7 +411,17 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
                     with update_lock:
                         actor_opt.step()
                         critic_opt.step()
-            episode_s, cpu_s = time.perf_counter() - t_start, time.process_time() - cpu_start
+                t_diag = time.perf_counter()                         # diagnostics, left out of the timing
+                with torch.no_grad():
+                    z_after, _ = g_actor.pre_tanh(s_batch)
+                    n = len(rewards)
+                    diag["mean_abs_pre_tanh"] += float(z.abs().mean()) * n
+                    diag["mean_sigma"] += float(sigma.mean()) * n
+                    diag["share_saturated"] += float((mu.abs() > SATURATION).float().mean()) * n
+                    diag["update_shift"] += float((z_after - z).abs().mean()) * n
+                diag_time += time.perf_counter() - t_diag
+            episode_s = time.perf_counter() - t_start - diag_time
+            cpu_s = time.process_time() - cpu_start - diag_time
             results.put(("episode", {
                 "worker": w, "worker_episode": worker_episode, "reward": reward_sum,
                 "scaled_reward": reward_sum / max_reward if max_reward else float("nan"),
@@ -396,7 +429,8 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
                 "mean_abs_action": abs_action_sum / steps, "algorithm_s": (episode_s - env_time) / steps,
                 "env_s": env_time / steps, "step_s": episode_s / steps, "cpu_s": cpu_s / steps,
                 **{f"{k}_s": (phases[k] - phases_start[k]) / steps if phases is not None else float("nan")
-                   for k in ("action", "simulation", "sensors")}}))
+                   for k in ("action", "simulation", "sensors")},
+                **{k: v / steps for k, v in diag.items()}}))
             worker_episode += 1
         results.put(("done", w))
     except BaseException as exc:  # noqa: BLE001 -- report everything, then exit non-zero
