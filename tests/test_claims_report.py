@@ -160,12 +160,34 @@ def test_r3_claims_name_the_flagged_runs_they_rest_on(tmp_path):
 
     (tmp_path / "reports/tables").mkdir(parents=True)
     (tmp_path / "reports/tables/r3_a3c_run_diagnosis.csv").write_text(
-        "run,seed,episodes,plateau,episodes_to_0.8,collapsed\n"
-        "car_straight,0,600,0.9,53,False\ncar_straight,2,600,0.1,,False\n"
-        "ship_straight,0,600,0.3,,True\nship_straight_1s,0,600,0.9,80,False\n")
+        "profile,run,seed,episodes,plateau,reaches_level,collapsed\n"
+        "table1,car_straight,0,600,0.9,True,False\ntable1,car_straight,2,600,0.1,False,False\n"
+        "table1,ship_straight,0,600,0.3,False,True\ntable1,ship_straight_1s,0,600,0.9,True,False\n"
+        "actor_lr_1e-4,ship_straight_1s,0,600,0.2,False,True\n")
+    assert flagged_runs(tmp_path, "actor_lr_1e-4") == {"ship_straight_1s": ["ship_straight_1s seed 0: collapsed and did not reach 0.8"]}
     flagged = flagged_runs(tmp_path)
     assert flagged == {"car_straight": ["car_straight seed 2: did not reach 0.8"],
                        "ship_straight": ["ship_straight seed 0: collapsed and did not reach 0.8"], "ship_straight_1s": []}
     claim = pd.Series({"metric": "car_scratch_episodes_to_converge", "rule": "ship_straight_1s_plateau > 0.5",
                        "partly_rule": ""})
     assert run_flags(claim, flagged) == "car_straight seed 2: did not reach 0.8"   # alias; 1s is another run
+
+
+def test_declared_variant_verdicts_use_the_same_rule_on_the_variant_stage(metrics_dir):
+    (metrics_dir / "stage_lr1e4.json").write_text(json.dumps({"mse": 0.05, "n": 3, "blowup": "inf"}))
+    reg = registry([dict(id="A", metric="mse", results="stage", rule="mse < 0.1", partly_rule="mse < 1"),
+                    dict(id="B", metric="mse", results="other", rule="mse < 1")])
+    out = evaluate_claims(reg, metrics_dir, variant_stages={"stage_lr1e4", "other_lr1e4"}).set_index("id")
+    assert out.loc["A", "verdict"] == "partly" and out.loc["A", "verdict_actor_lr_1e-4"] == "reproduced"
+    assert out.loc["B", "verdict_actor_lr_1e-4"] == "not yet run"          # a variant stage that has not run
+    none = evaluate_claims(reg, metrics_dir).set_index("id")               # no variant stage: no verdict
+    assert (none["verdict_actor_lr_1e-4"] == "").all()
+
+
+def test_a_rule_can_read_another_reading_of_the_runs(metrics_dir):
+    from reprolib.pipeline.claims import verdict
+
+    (metrics_dir / "pen.json").write_text(json.dumps({"car_beta01_chatter": 0.5, "car_beta01_per_s_chatter": 0.05}))
+    row = dict(id="P", metric="car_beta01_chatter", results="pen", rule="car_beta01_chatter < 0.1", partly_rule="")
+    assert verdict(row, metrics_dir)[0] == "not reproduced"
+    assert verdict(row, metrics_dir, rename={"_per_s": ""}) == ("reproduced", 0.05)

@@ -23,6 +23,11 @@ and ``partly_rule`` are expressions over the names in those files (evaluated by 
 - ``not reproduced``  -- both are false.
 
 Verdicts are never typed in: they follow from the data and the rule written beside the claim.
+
+Declared variants. Where a claim's results stage has a second stage under a declared variant of the
+protocol (:data:`DECLARED_VARIANTS`: stage ``<results><suffix>``, e.g. R3 at actor lr 1e-4), the same rule
+is evaluated on that stage's metrics into a second column, ``verdict_<variant>``; the first column
+stays the verdict under the report's protocol. Claims without such a stage get "" there.
 """
 from __future__ import annotations
 
@@ -38,6 +43,8 @@ VERDICTS = ("reproduced", "partly", "not reproduced", "not yet run")
 KINDS = ("finding", "setup", "not applicable")
 REGISTRY_COLUMNS = ["id", "report", "section", "claim", "metric", "paper_value", "results", "rule", "partly_rule",
                     "kind", "kind_reason", "contradiction", "evidence", "issue"]
+#: suffix of a declared-variant stage -> (claims.csv column, label); the rules are the same, the data the variant's
+DECLARED_VARIANTS = {"_lr1e4": ("verdict_actor_lr_1e-4", "actor lr 1e-4 (declared variant)")}
 _FUNCTIONS = {"abs": abs, "min": min, "max": max, "log10": math.log10, "isfinite": math.isfinite}
 
 
@@ -80,15 +87,20 @@ def evaluate_rule(rule: str, names: dict, claim_id: str = "?") -> bool:
         ) from err
 
 
-def verdict(row, metrics_dir: Path) -> tuple[str, object]:
-    """(verdict, our value) of one registry row."""
-    if not row["results"] or not row["rule"]:
+def verdict(row, metrics_dir: Path, results: str | None = None, rename: dict[str, str] | None = None) -> tuple[str, object]:
+    """(verdict, our value) of one registry row, from its results stage or from ``results`` (a declared
+    variant's stage); ``rename`` maps a substring of metric names to another (``{"_per_s": ""}`` reads
+    the per-second runs under the per-step names), so one rule can judge another reading's runs."""
+    results = results or row["results"]
+    if not results or not row["rule"]:
         return "not yet run", ""
-    path = Path(metrics_dir) / f"{row['results']}.json"
+    path = Path(metrics_dir) / f"{results}.json"
     if not path.exists():
         return "not yet run", ""
     names = _load_metrics(path)
-    timing = path.with_name(f"{row['results']}_timing.json")
+    for old, new in (rename or {}).items():
+        names.update({k.replace(old, new): v for k, v in list(names.items()) if old in k})
+    timing = path.with_name(f"{results}_timing.json")
     if timing.exists():
         timing_names = _load_metrics(timing)
         shared = sorted(set(names) & set(timing_names))
@@ -105,11 +117,19 @@ def verdict(row, metrics_dir: Path) -> tuple[str, object]:
     return "not reproduced", ours
 
 
-def evaluate_claims(registry: pd.DataFrame, metrics_dir: Path | str) -> pd.DataFrame:
-    """The registry with two columns added: ``our_value`` and the computed ``verdict``."""
+def evaluate_claims(registry: pd.DataFrame, metrics_dir: Path | str, variant_stages: set[str] = frozenset()) -> pd.DataFrame:
+    """The registry with ``our_value`` and the computed ``verdict`` added, and per declared variant
+    (:data:`DECLARED_VARIANTS`) its verdict column: the same rule on ``<results><suffix>`` where that
+    stage is one of ``variant_stages`` (the pipeline's stage names), else ""."""
     results = [verdict(row, Path(metrics_dir)) for _, row in registry.iterrows()]
     out = registry.copy()
     out["our_value"] = [ours for _, ours in results]
     out["verdict"] = [v for v, _ in results]
-    return out[["id", "report", "section", "claim", "kind", "metric", "paper_value", "our_value", "verdict", "rule",
-                "partly_rule", "results", "kind_reason", "contradiction", "evidence", "issue"]]
+    columns = []
+    for suffix, (column, _) in DECLARED_VARIANTS.items():
+        out[column] = [verdict(row, Path(metrics_dir), row["results"] + suffix)[0]
+                       if row["results"] and row["results"] + suffix in variant_stages else ""
+                       for _, row in registry.iterrows()]
+        columns.append(column)
+    return out[["id", "report", "section", "claim", "kind", "metric", "paper_value", "our_value", "verdict", *columns,
+                "rule", "partly_rule", "results", "kind_reason", "contradiction", "evidence", "issue"]]

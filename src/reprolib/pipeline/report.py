@@ -22,9 +22,11 @@ import pandas as pd
 import yaml
 
 from .artifacts import BENCHMARKS, FIGURES, METRICS, TABLES, atomic_path, write_json, write_text
-from .claims import KINDS, VERDICTS, evaluate_claims, load_registry, verdict
+from .claims import DECLARED_VARIANTS, KINDS, VERDICTS, evaluate_claims, load_registry, verdict
 from .paper_values import paper_beside_ours
 from .stages import STAGES
+
+STAGE_NAMES = frozenset(s.name for s in STAGES)
 
 REPORTS = {
     "r1": "R1: trajectory-based dynamics models with high-dimensional policies (cartpole, reacher)",
@@ -37,8 +39,19 @@ ISSUES = {"11": "R3 fidelity: declared A3C variants", "12": "R1 fidelity: protoc
 VERDICT_COLORS = {"reproduced": "#2e7d32", "partly": "#f9a825", "not reproduced": "#c62828",
                   "not yet run": "#9e9e9e"}
 SUMMARY_FIGURE = "summary_verdicts"
-#: R3's per-run diagnosis (stage r3_40): each A3C run, whether it reached the 0.8 level and collapsed.
+#: R3's per-run diagnosis (stage r3_70): each A3C run of each profile, whether it reached 0.8 and collapsed.
 RUN_DIAGNOSIS = "r3_a3c_run_diagnosis"
+#: R3's declared variants beside Table 1 (stage r3_70) and the figure of the logged actor state
+R3_SIDE_BY_SIDE, R3_UPDATE_FIGURE = "r3_a3c_variants_side_by_side", "r3_a3c_update_sizes"
+#: The public continuous-action A3C code the declared variant's actor lr comes from (repository, file, commit)
+R3_PUBLIC_CODE = (
+    ("MorvanZhou/Reinforcement-learning-with-tensorflow", "contents/10_A3C/A3C_continuous_action.py",
+     "682e89bd7f00b7c2b3598a7bb5975598def9e4cf"),
+    ("stefanbo92/A3C-Continuous", "a3c.py", "ecdb7cb6b985e840ec2fa214bc695326d75b1865"),
+)
+#: Eq. 34 read per second: the claims whose rules read the penalised runs, and the renaming that makes the
+#: per-second runs (``*_per_s``) answer to the per-step names
+PENALTY_CLAIMS, PER_SECOND = ("R3-17", "R3-18"), {"_per_s": ""}
 #: metric-name prefixes of r3_40 that stand for a run of the diagnosis table
 RUN_ALIASES = {"car_scratch": "car_straight", "ship_scratch": "ship_straight", "finetune": "car_finetune",
                "finetuned": "car_finetune", "zero_shot": "ship_straight", "car_trained": "car_straight"}
@@ -94,15 +107,17 @@ def stage_costs(root: Path | str = ".") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def flagged_runs(root: Path) -> dict[str, list[str]]:
-    """Every run of R3's run diagnosis -> its flagged seeds ("... seed 2: did not reach 0.8"; [] if none)."""
+def flagged_runs(root: Path, profile: str = "table1") -> dict[str, list[str]]:
+    """Every run of R3's run diagnosis under ``profile`` -> its flagged seeds ("... seed 2: collapsed";
+    [] if none)."""
     path = root / TABLES / f"{RUN_DIAGNOSIS}.csv"
     if not path.exists():
         return {}
     flags: dict[str, list[str]] = {}
-    for _, row in _read(path).iterrows():
+    table = _read(path)
+    for _, row in table[table.profile == profile].iterrows():
         problems = [p for p, bad in (("collapsed", row.get("collapsed") == "True"),
-                                     ("did not reach 0.8", row.get("episodes_to_0.8") == "")) if bad]
+                                     ("did not reach 0.8", row.get("reaches_level") == "False")) if bad]
         flags.setdefault(row.run, [])
         if problems:
             flags[row.run].append(f"{row.run} seed {row.seed}: {' and '.join(problems)}")
@@ -236,7 +251,8 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
     mine = claims[claims.report == prefix.upper()]
     supports = _figure_claims(mine)
     out = [f"# {REPORTS[prefix]}", "", "[Summary](README.md) · [claims.csv](claims.csv)", "",
-           "Contents: [Claims](#claims) · [Findings beyond the report](#findings-beyond-the-report) · "
+           "Contents: [Claims](#claims) · " + ("[Declared variants](#declared-variants) · " if prefix == "r3" else "")
+           + "[Findings beyond the report](#findings-beyond-the-report) · "
            "[Published tables beside ours](#published-tables-beside-ours) · [Our tables](#our-tables) · "
            "[Figures](#figures)", "", "## Claims", ""]
     for kind in KINDS:
@@ -247,12 +263,16 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
         shown = pd.DataFrame({
             "id": [f'<a id="{i.lower()}"></a>{i}' for i in rows.id], "section": rows.section, "claim": rows.claim,
             "paper": rows.paper_value, "ours": rows.our_value.map(_short), "verdict": rows.verdict,
+            **{label: rows[column].replace("", "-") for column, label in DECLARED_VARIANTS.values()
+               if (rows[column] != "").any()},
             "evidence": rows.evidence.map(_evidence_links),
             "note": [" ".join(filter(None, (r.kind_reason, r.contradiction,
                                             f"Rests on flagged runs: {r.rests_on_flagged_runs}."
                                             if r.rests_on_flagged_runs else ""))) for r in rows.itertuples()],
             "rule": rows.rule})
         out += [_md(shown), ""]
+    if prefix == "r3":
+        out += declared_variants_section(root, claims)
     out += ["## Findings beyond the report", ""]
     extra = beyond[beyond.report == prefix.upper()]
     out += [_md(extra.assign(evidence=extra.evidence.map(_evidence_links))[
@@ -289,6 +309,62 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
     return "\n".join(out).rstrip() + "\n"
 
 
+def penalty_readings(root: Path, claims: pd.DataFrame) -> pd.DataFrame:
+    """R3-17 and R3-18 (the steering-rate penalty) judged by their unchanged rules on the runs of each
+    reading of eq. 34 (per control step: our primary; per second: the ``*_per_s`` runs) and each profile."""
+    rows = []
+    for c in claims[claims.id.isin(PENALTY_CLAIMS)].itertuples():
+        row = {"claim": _link(c), "claim text": c.claim}
+        for suffix, label in (("", "Table 1"), *((s, lab) for s, (_, lab) in DECLARED_VARIANTS.items())):
+            for reading, rename in (("per step", None), ("per second", PER_SECOND)):
+                row[f"{label}, {reading}"] = verdict(c._asdict(), root / METRICS, c.results + suffix, rename)[0]
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def declared_variants_section(root: Path, claims: pd.DataFrame) -> list[str]:
+    """R3's declared variants: what each shows from our logs (the side-by-side table, generated), the
+    public code the variant's learning rate comes from, and the penalty readings. No cause is claimed."""
+    out = ["## Declared variants", "",
+           "The report's protocol (Table 1: actor and critic Adam lr 1e-3) is the primary verdict column. Beside it, "
+           "every R3 experiment is rerun at actor lr 1e-4, everything else Table 1 (stages `*_lr1e4`), and car straight and "
+           "Mariner straight with one worker at Table 1's lr (r3/60). The rules are unchanged; the second verdict column of "
+           "the claims above is computed from the variant's runs. The lr 1e-4 is that of public continuous-action A3C code of "
+           "the kind the report's design resembles (tanh mean, softplus sigma, entropy 0.01, Python threads): "
+           + "; ".join(f"[{repo}](https://github.com/{repo}/blob/{commit}/{path}) `{path}` at `{commit[:10]}`"
+                       for repo, path, commit in R3_PUBLIC_CODE)
+           + " (`LR_A = 0.0001`, `LR_C = 0.001`, RMSProp).", ""]
+    table_path = root / TABLES / f"{R3_SIDE_BY_SIDE}.csv"
+    if table_path.exists():
+        table = _read(table_path)
+        out += ["What the runs show (from `r3_a3c_variants_side_by_side`; a run is *collapsed* by the one rule of "
+                "`reprolib.rl.diagnostics`, it *succeeds* when its 50-episode average reaches 0.8):", ""]
+        for r in table.itertuples():
+            out.append(f"- {r.task}, {r.variant}: {int(float(r.n_runs) - float(r.n_healthy))} of {r.n_runs} runs collapsed, "
+                       f"success rate {_short(float(r.success_rate))} [{_short(float(r.success_low))}, "
+                       f"{_short(float(r.success_high))}], IQM plateau {_short(float(r.iqm_all))} over all runs and "
+                       f"{_short(float(r.iqm_healthy)) if r.iqm_healthy else '-'} over healthy runs, median update shift of "
+                       f"the pre-tanh mean in the first 100 episodes {_short(float(r.median_early_update_shift))}, median "
+                       f"final share of saturated steps {_short(float(r.median_final_share_saturated))}.")
+        out += ["", _md(table), "", _caption(table_path), ""]
+    figure = root / FIGURES / f"{R3_UPDATE_FIGURE}.png"
+    if figure.exists():
+        out += [f"![{figure.stem}](figures/{figure.name})", "", _caption(figure), ""]
+    counts = {label: claims[(claims.report == "R3") & (claims.kind == "finding") & (claims[column] != "")][column]
+              .value_counts().reindex(VERDICTS, fill_value=0) for column, label in DECLARED_VARIANTS.values()}
+    primary = claims[(claims.report == "R3") & (claims.kind == "finding")
+                     & claims.results.map(lambda r: any(r + s in STAGE_NAMES for s in DECLARED_VARIANTS))]
+    if len(primary):
+        summary = pd.DataFrame({"Table 1": primary.verdict.value_counts().reindex(VERDICTS, fill_value=0), **counts})
+        out += ["R3 findings that have a variant stage, by verdict under each protocol:", "",
+                _md(summary.rename_axis("verdict").reset_index()), ""]
+    out += ["### The steering-rate penalty under both readings of eq. 34", "",
+            "Eq. 34 writes a rate without units. Per control step (our primary reading) or per second (divided by dt: 10x "
+            "the car's per-step penalty at 0.1 s, 1/10 of the Mariner's at 10 s, an effective beta of 0.04 for R3-18). The "
+            "same rules, on the runs of each reading:", "", _md(penalty_readings(root, claims)), ""]
+    return out
+
+
 def summary_page(root: Path, claims: pd.DataFrame, beyond: pd.DataFrame, counts: pd.DataFrame) -> str:
     not_built = claims[(claims.verdict == "not yet run") & (claims.kind != "not applicable")]
     pending = []
@@ -323,7 +399,7 @@ def summary_page(root: Path, claims: pd.DataFrame, beyond: pd.DataFrame, counts:
 
 def build_report(root: Path | str = ".") -> str:
     root = Path(root)
-    claims = evaluate_claims(load_registry(root / "data/claims/registry.csv"), root / METRICS)
+    claims = evaluate_claims(load_registry(root / "data/claims/registry.csv"), root / METRICS, STAGE_NAMES)
     flagged = flagged_runs(root)
     claims["rests_on_flagged_runs"] = [run_flags(c, flagged) if c.results.startswith("r3_") else ""
                                        for c in claims.itertuples()]
