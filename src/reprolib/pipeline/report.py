@@ -335,7 +335,10 @@ def declared_variants_section(root: Path, claims: pd.DataFrame) -> list[str]:
                        for repo, path, commit in R3_PUBLIC_CODE)
            + " (`LR_A = 0.0001`, `LR_C = 0.001`, RMSProp).", ""]
     table_path = root / TABLES / f"{R3_SIDE_BY_SIDE}.csv"
-    if table_path.exists():
+    if not table_path.exists():
+        out += ["_The run diagnosis and the variants side by side (stage `r3_70_a3c_runs`) have not run yet: until they "
+                "do, no claim names the collapsed runs it rests on._", ""]
+    else:
         table = _read(table_path)
         out += ["What the runs show (from `r3_a3c_variants_side_by_side`; a run is *collapsed* by the one rule of "
                 "`reprolib.rl.diagnostics`, it *succeeds* when its 50-episode average reaches 0.8):", ""]
