@@ -171,6 +171,8 @@ def test_timing_positive_and_graph_time_only_for_gnns(tiny):
         graph = t.loc[name, ["single_graph_s", "batched_graph_s"]]
         assert (graph > 0).all() if name in experiment.GRAPH else (graph == 0).all(), name
         assert 0 < t.loc[name, "single_forward_s"]
+    assert t.loc["simulator (PyBullet)", "batched_source"].startswith("computed")  # no simulator batch is run
+    assert (t.loc[list(SURROGATES), "batched_source"] == "measured").all()
     goals = experiment.speed_goals(tiny["a"]["times"])
     assert set(goals) == set(experiment.SPEED_GOALS) and all(g["fraction"] > 0 for g in goals.values())
     with pytest.raises(ValueError, match="n_steps must be an integer >= 1"):
@@ -223,3 +225,31 @@ def test_start_steps_and_horizon_errors():
         experiment.timing({}, 5, 2)
     with pytest.raises(ValueError, match="n_steps must be >= the largest n_past 2"):
         experiment.timing({"mlp": model}, 1, 2)
+
+
+def test_timing_figure_draws_measured_bars_only_and_shares_as_numbers():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = ["simulator (PyBullet)", *SURROGATES]
+    single = np.array([20.0, 0.5, 1.2, 1.0, 1.25, 1.7])
+    graph = np.array([0, 0, 0, 0, 0.24, 0.24])
+    batched = np.array([2000.0, 8.8, 7.4, 15.2, 8.8, 23.9])
+    times = pd.DataFrame({"model": ["WeBots", "MLP", "CNN", "LSTM", "GNN: GCN", "GNN: GAT"], "surrogate": names,
+                          "steps": 5625, "scenes": 100, "single_s": single, "single_graph_s": graph,
+                          "batched_s": batched, "batched_graph_s": [0, 0, 0, 0, 1.5, 1.7],
+                          "batched_source": ["computed: single_s x scenes (not run)"] + ["measured"] * 5})
+    times["batched_per_scene_s"] = times["batched_s"] / times["scenes"]
+    times["graph_share_single"] = times["single_graph_s"] / times["single_s"]
+    times["graph_share_batched"] = times["batched_graph_s"] / times["batched_s"]
+    fig, ax = plt.subplots()
+    experiment.plot_timing(ax, times)
+    heights = sorted(round(p.get_height(), 6) for p in ax.patches)
+    assert len(ax.patches) == 11 and heights.count(20.0) == 1  # 6 single bars, 5 batched: none for the simulator
+    assert not any(p.get_hatch() for p in ax.patches)
+    texts = [t.get_text() for t in ax.texts]
+    assert "1.25 s\ngraph\n19 %" in texts and "0.5 s" in texts and any("not run" in t for t in texts)
+    assert ax.get_yscale() == "log" and "(s)" in ax.get_ylabel()
+    plt.close(fig)

@@ -53,7 +53,7 @@ def n_params_of(name: str) -> int:
 
 
 def evaluation(pred, truth, scaler) -> dict:
-    """Per-step MSE ``(T,)``, the per-trajectory errors ``(n, T)`` and their 66 % band."""
+    """Per-step MSE ``(T,)``, the per-trajectory errors ``(n, T)`` and their 66 % band of the trajectories."""
     errors = per_trajectory_errors(pred, truth, scaler)
     low, high = percentile_band(errors)
     return {"mse_t": errors.mean(axis=0), "errors": errors, "band": (low, high)}
@@ -230,8 +230,45 @@ def metrics(study: dict, tabs: dict) -> dict:
 
 
 def curve_band(runs: list[dict]):
-    """Mean per-step MSE over seeds and the 66 % band of the first seed's trajectories."""
+    """Mean per-step MSE over seeds and the 66 % band of the first seed's trajectories (the per-step table
+    :func:`mse_per_step_table` uses the mean; the figures use :func:`seed_curve_band`)."""
     return np.mean([r["mse_t"] for r in runs], axis=0), runs[0]["band"]
+
+
+def seed_curve_band(runs: list[dict]) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], int]:
+    """Line and band of Figures 8-11 from one statistic: each model seed's per-step MSE ``mse_t`` (eq. 21,
+    the mean over the evaluation set's trajectories); line: its mean over the seeds (the same curve as
+    :func:`mse_per_step_table`), band: its min and max over the seeds, so the band always holds the line
+    (zero width with one seed). Returns ``(mean_t, (min_t, max_t), n_seeds)``; +inf steps stay +inf."""
+    if not runs:
+        raise ValueError("no runs")
+    per_seed = np.stack([np.asarray(r["mse_t"], dtype=float) for r in runs])
+    with np.errstate(invalid="ignore", over="ignore"):
+        mean = per_seed.mean(axis=0)
+    return mean, (per_seed.min(axis=0), per_seed.max(axis=0)), len(runs)
+
+
+def band_caption(n_seeds: int) -> str:
+    """Figures 8-11's statement of their line and band (:func:`seed_curve_band`) for ``n_seeds`` model seeds."""
+    seeds = f"{n_seeds} model seed{'s' if n_seeds != 1 else ''}"
+    band = "band: min-max over the seeds" if n_seeds > 1 else "no band (one seed)"
+    return (f"line: mean over {seeds} of the eq. 21 per-step MSE (each seed: mean over the evaluation set's "
+            f"trajectories); {band}")
+
+
+def ci_caption(n_seeds: int, level: float = 0.95) -> str:
+    """What ``ci_low`` / ``ci_high`` of :func:`summary` bracket, for the table captions. With few seeds the
+    percentile bootstrap of :func:`~reprolib.analysis.prediction_metrics.bootstrap_ci` is the seeds' min-max:
+    a resample of n copies of the lowest seed has chance ``n ** -n`` (1/27 for 3 seeds), above the
+    ``(1 - level) / 2`` tail (2.5 %), so the lower percentile is the lowest seed (likewise the upper)."""
+    what = (f"ci_low / ci_high: {100 * level:g} % percentile bootstrap of the mean over the model seeds of each "
+            "seed's MSE summed over the 250 steps (the seeds are resampled, the evaluated trajectories are not)")
+    if n_seeds < 2:
+        return f"{what}; empty with {n_seeds} seed (no interval)"
+    if float(n_seeds) ** -n_seeds > (1 - level) / 2:
+        return (f"{what}, here over {n_seeds} seeds: {n_seeds} seeds give a min-max, not a CI (in practice the "
+                "interval is the lowest and highest seed), so read it as seed spread, not as significance")
+    return f"{what}, here over {n_seeds} seeds"
 
 
 def mse_per_step_table(study: dict, depths=(0, 1, 3, 5), split: str = "test") -> pd.DataFrame:

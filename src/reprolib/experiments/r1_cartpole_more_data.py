@@ -19,7 +19,7 @@ from ..analysis.prediction_metrics import fit_minmax
 from ..models.trajectory import TrajectoryConfig
 from ..pipeline.artifacts import TABLES
 from ..pipeline.params import notebook_params
-from .r1_cartpole_models import n_params_of, summary, train_and_evaluate
+from .r1_cartpole_models import ci_caption, n_params_of, summary, train_and_evaluate  # noqa: F401 (ci_caption: the notebook's caption)
 from .r1_cartpole_trajectories import class_depth, generate_datasets
 
 DATA_DIR = "data/r1/trajectories_more"

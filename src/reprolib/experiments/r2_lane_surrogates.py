@@ -520,7 +520,8 @@ def timing(models: Mapping[str, Surrogate], n_steps: int, n_scenes: int, seed: i
     each, one torch thread. Rows: the simulator (``model`` "WeBots", our PyBullet stand-in), then the models in order.
 
     Columns: ``single_s``, ``single_graph_s`` (GNN graph building, 0 for the others), ``batched_s`` (all scenes),
-    ``batched_graph_s``, ``batched_per_scene_s``, ``speedup_single`` / ``speedup_batched`` (simulator seconds per
+    ``batched_graph_s``, ``batched_source`` ("measured"; the simulator runs no batch, its ``batched_s`` is
+    computed as ``single_s`` x scenes), ``batched_per_scene_s``, ``speedup_single`` / ``speedup_batched`` (simulator seconds per
     scenario over the surrogate's), ``graph_share_single`` (graph over total seconds), ``ms_per_step_single``,
     ``single_forward_s`` / ``forward_share_single`` (bare forward passes alone, the rest of a closed loop being the
     toolkit's per-step features, scaling and feedback)."""
@@ -545,7 +546,7 @@ def timing(models: Mapping[str, Surrogate], n_steps: int, n_scenes: int, seed: i
     starts = np.linspace(n_past - 1, len(poses) - 1, n_scenes).round().astype(np.int64)
     rows = [{"model": SIMULATOR_KEY, "surrogate": "simulator (PyBullet)", "steps": int(n_steps), "scenes": int(n_scenes),
              "single_s": sim_s, "single_graph_s": 0.0, "batched_s": sim_s * n_scenes, "batched_graph_s": 0.0,
-             "single_forward_s": np.nan}]
+             "batched_source": "computed: single_s x scenes (not run)", "single_forward_s": np.nan}]
     with seeded_torch(seed, 1):
         for name, model in tqdm(models.items(), desc="timing surrogates", disable=not progress):
             hist = np.stack([poses[s - model.n_past + 1:s + 1].transpose(1, 0, 2) for s in starts])
@@ -560,7 +561,8 @@ def timing(models: Mapping[str, Surrogate], n_steps: int, n_scenes: int, seed: i
             rows.append({"model": MODEL_KEYS.get(name, name), "surrogate": name, "steps": int(n_steps),
                          "scenes": int(n_scenes), "single_s": best["single"]["seconds"],
                          "single_graph_s": best["single"]["graph_seconds"], "batched_s": best["batched"]["seconds"],
-                         "batched_graph_s": best["batched"]["graph_seconds"], "single_forward_s": forward_s})
+                         "batched_graph_s": best["batched"]["graph_seconds"], "batched_source": "measured",
+                         "single_forward_s": forward_s})
     df = pd.DataFrame(rows)
     df["batched_per_scene_s"] = df["batched_s"] / df["scenes"]
     df["speedup_single"] = sim_s / df["single_s"]
@@ -897,18 +899,37 @@ def pick_robots(lanes, k: int = 3) -> list[int]:
 
 
 def plot_timing(ax, times: pd.DataFrame):
-    """Wall seconds per scenario (log scale): one scenario alone and per scene of the batch, graph part hatched."""
+    """Measured wall seconds per scenario (log scale): one scenario alone and per scene of the batch, each bar
+    labelled with its seconds and, for the GNNs, the graph-building share as a number. Rows whose batch was not
+    run (``batched_source`` not "measured": the simulator's single time x scenes) get no batched bar."""
     x = np.arange(len(times))
     w = 0.38
     colors = [COLORS.get(s, "k") for s in times["surrogate"]]
-    ax.bar(x - w / 2, times["single_s"], w, color=colors, label="one scenario")
-    ax.bar(x - w / 2, times["single_graph_s"], w, color="none", hatch="//", edgecolor="k", lw=0,
-           label="of which GNN graph building")
-    ax.bar(x + w / 2, times["batched_per_scene_s"], w, color=colors, alpha=0.45,
-           label=f"per scenario, {int(times['scenes'].iloc[0])} batched")
-    ax.set_xticks(x, [m if m != SIMULATOR_KEY else "simulator\n(PyBullet)" for m in times["model"]], fontsize=8)
+    n_scenes = int(times["scenes"].iloc[0])
+    measured = (times["batched_source"] == "measured").to_numpy() if "batched_source" in times else \
+        (times["model"] != SIMULATOR_KEY).to_numpy()
+    ax.bar(x - w / 2, times["single_s"], w, color=colors)
+    ax.bar((x + w / 2)[measured], times["batched_per_scene_s"][measured], w, color=np.array(colors, dtype=object)[measured],
+           alpha=0.45)
     ax.set_yscale("log")
+    low = min(times["single_s"].min(), times["batched_per_scene_s"][measured].min() if measured.any() else np.inf)
+    ax.set_ylim(low / 3, times["single_s"].max() * 8)
+    for k, r in enumerate(times.itertuples()):
+        bars = [(-w / 2, r.single_s, r.graph_share_single)]
+        if measured[k]:
+            bars.append((w / 2, r.batched_per_scene_s, r.graph_share_batched))
+        else:
+            ax.text(k + w / 2, low / 2.5, "batch\nnot run", ha="center", va="bottom", fontsize=6.5, color="0.4")
+        for dx, seconds, share in bars:
+            text = f"{seconds:.3g} s" + (f"\ngraph\n{100 * share:.0f} %" if share > 0 else "")
+            ax.text(k + dx, seconds * 1.08, text, ha="center", va="bottom", fontsize=6.5)
+    ax.set_xticks(x, [m if m != SIMULATOR_KEY else "simulator\n(PyBullet)" for m in times["model"]], fontsize=8)
     ax.set_ylabel(f"wall time per {int(times['steps'].iloc[0])}-step scenario (s)")
-    ax.grid(alpha=0.3, axis="y", which="both")
-    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y", which="major")
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color="0.25"), Patch(color="0.25", alpha=0.45), Patch(color="none")]
+    labels = ["one scenario (measured)", f"per scenario of a batch of {n_scenes} (measured)",
+              "graph N %: share of the bar spent building GNN graphs"]
+    ax.legend(handles, labels, fontsize=7, loc="upper right")
     return ax

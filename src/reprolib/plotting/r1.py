@@ -77,24 +77,49 @@ def time_axis(n_states: int, tau: float) -> np.ndarray:
     return np.arange(n_states) * tau
 
 
-def mse_curves(ax, entries, baselines=(), title: str = "", log: bool = True):
-    """Per-step MSE curves with their 66 % bands and all-zeros baselines (R1 Figures 8-11).
+MSE_YLABEL = "MSE_t, min-max normalised states (eq. 21, no unit)"
+STEP_XLABEL = "time step t (steps of tau = 0.02 s; t = 250 is 5 s)"
+
+
+def mse_curves(ax, entries, baselines=(), title: str = "", log: bool = True, band_label: str | None = None,
+               ylabel: bool = True, legend: dict | None = None):
+    """Per-step MSE curves with their bands and all-zeros baselines (R1 Figures 8-11).
 
     ``entries``: ``(label, mse_t, (low, high) or None, color, linestyle)``; ``baselines``:
-    ``(label, baseline_t, color)``, drawn as plain solid lines. Steps are t = 1..T.
+    ``(label, baseline_t, color)``, drawn as thin plain lines. Steps are t = 1..T. ``band_label`` names
+    what the shading spans (a grey legend patch); ``legend``: keyword arguments of ``ax.legend``.
     """
+    from matplotlib.patches import Patch
+
     for label, mse_t, band, color, style in entries:
         t = np.arange(1, len(mse_t) + 1)
         ax.plot(t, mse_t, color=color, ls=style, marker="o", markevery=max(1, len(t) // 10), ms=3, label=label)
         if band is not None:
-            ax.fill_between(t, band[0], band[1], color=color, alpha=0.15, lw=0)
+            ax.fill_between(t, band[0], band[1], color=color, alpha=0.18, lw=0)
     for label, base_t, color in baselines:
-        ax.plot(np.arange(1, len(base_t) + 1), base_t, color=color, lw=1, label=label)
+        ax.plot(np.arange(1, len(base_t) + 1), base_t, color=color, lw=0.9, alpha=0.8, label=label)
     if log:
         ax.set_yscale("log")
-    ax.set_xlabel("time step t (tau = 0.02 s)")
-    ax.set_ylabel("MSE_t of min-max normalised states (eq. 21)")
+    ax.set_xlabel(STEP_XLABEL)
+    if ylabel:
+        ax.set_ylabel(MSE_YLABEL)
     ax.set_title(title)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3, which="major")
+    handles, labels = ax.get_legend_handles_labels()
+    if band_label and any(e[2] is not None for e in entries):
+        handles.append(Patch(color="0.5", alpha=0.3, lw=0))
+        labels.append(band_label)
+    ax.legend(handles, labels, **{"fontsize": 7, "ncol": 2, **(legend or {})})
     return ax
+
+
+def mse_small_multiples(axes, panels, band_label: str | None = None, legend: dict | None = None):
+    """One :func:`mse_curves` panel per model on a shared log y axis (R1 Figure 11): ``panels`` is a list
+    of ``(title, entries, baselines)``; the y label sits on the first panel only, each panel has its own
+    one-column legend (``legend``: more ``ax.legend`` keywords). ``axes`` come from ``plt.subplots(..., sharey=True)``."""
+    axes = np.ravel(axes)
+    if len(axes) != len(panels):
+        raise ValueError(f"{len(panels)} panels for {len(axes)} axes")
+    for k, (ax, (title, entries, baselines)) in enumerate(zip(axes, panels)):
+        mse_curves(ax, entries, baselines, title, band_label=band_label, ylabel=k == 0, legend={"ncol": 1, **(legend or {})})
+    return axes
