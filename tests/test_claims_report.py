@@ -191,3 +191,20 @@ def test_a_rule_can_read_another_reading_of_the_runs(metrics_dir):
     row = dict(id="P", metric="car_beta01_chatter", results="pen", rule="car_beta01_chatter < 0.1", partly_rule="")
     assert verdict(row, metrics_dir)[0] == "not reproduced"
     assert verdict(row, metrics_dir, rename={"_per_s": ""}) == ("reproduced", 0.05)
+
+
+def test_explanations_name_the_variants_that_close_a_gap(tmp_path, monkeypatch):
+    from reprolib.pipeline import claims as C
+
+    monkeypatch.setattr(C, "ABLATIONS", {"stage": "abl"})
+    (tmp_path / "stage.json").write_text(json.dumps({"mse": 5.0}))
+    (tmp_path / "abl.json").write_text(json.dumps({"today__mse": 5.0, "gains__mse": 0.9, "pairs__mse": 3.0,
+                                                   "pairs__other": 1.0}))
+    reg = registry([dict(id="A", metric="mse", results="stage", rule="mse < 1", paper_value="0.8"),
+                    dict(id="B", metric="mse", results="stage", rule="mse < 0.1", paper_value="0.05"),
+                    dict(id="C", metric="mse", results="stage", rule="mse < 10", paper_value="1")])
+    out = C.add_explanations(evaluate_claims(reg, tmp_path), tmp_path).set_index("id")
+    assert out.loc["A", "explanation"].startswith("closed by gains ")
+    assert out.loc["B", "explanation"] == "unexplained: no variant of abl closes the gap; closest: gains (18x from the paper)"
+    assert out.loc["C", "verdict"] == "reproduced" and out.loc["C", "explanation"] == ""     # no gap, nothing to explain
+    assert list(out.columns).index("explanation") == list(out.columns).index("verdict") + 1

@@ -28,6 +28,13 @@ Declared variants. Where a claim's results stage has a second stage under a decl
 protocol (:data:`DECLARED_VARIANTS`: stage ``<results><suffix>``, e.g. R3 at actor lr 1e-4), the same rule
 is evaluated on that stage's metrics into a second column, ``verdict_<variant>``; the first column
 stays the verdict under the report's protocol. Claims without such a stage get "" there.
+
+Explanations. A claim that is partly or not reproduced gets an ``explanation`` when an ablation stage
+covers its results stage (:data:`ABLATIONS`). The ablation writes every metric a rule reads once per
+protocol variant, as ``<variant>__<metric>``. Declared before any ablation ran: a variant *closes the gap*
+when the claim's own rule (the one that decides "reproduced") holds on that variant's metrics. The
+explanation names the variants that close it, or says "unexplained" and names the closest variant (the
+one whose value of the claim's metric is nearest the paper's, as a factor). It is computed, never typed.
 """
 from __future__ import annotations
 
@@ -45,6 +52,8 @@ REGISTRY_COLUMNS = ["id", "report", "section", "claim", "metric", "paper_value",
                     "kind", "kind_reason", "contradiction", "evidence", "issue"]
 #: suffix of a declared-variant stage -> (claims.csv column, label); the rules are the same, the data the variant's
 DECLARED_VARIANTS = {"_lr1e4": ("verdict_actor_lr_1e-4", "actor lr 1e-4 (declared variant)")}
+#: results stage -> the ablation stage whose ``<variant>__<metric>`` metrics explain its claims' gaps
+ABLATIONS = {"r1_30_cartpole_models": "r1_50_cartpole_ablation"}
 _FUNCTIONS = {"abs": abs, "min": min, "max": max, "log10": math.log10, "isfinite": math.isfinite}
 
 
@@ -133,3 +142,48 @@ def evaluate_claims(registry: pd.DataFrame, metrics_dir: Path | str, variant_sta
         columns.append(column)
     return out[["id", "report", "section", "claim", "kind", "metric", "paper_value", "our_value", "verdict", *columns,
                 "rule", "partly_rule", "results", "kind_reason", "contradiction", "evidence", "issue"]]
+
+
+def _paper_number(text) -> float | None:
+    try:
+        return float(str(text).split("/")[0].split()[0])
+    except (ValueError, IndexError):
+        return None
+
+
+def explain(row, metrics_dir: Path | str) -> str:
+    """The ``explanation`` of a partly / not reproduced claim (module docstring); "" when no ablation
+    covers its results stage or the ablation has not run."""
+    ablation = ABLATIONS.get(row["results"])
+    path = Path(metrics_dir) / f"{ablation}.json" if ablation else None
+    if path is None or not path.exists():
+        return ""
+    values = _load_metrics(path)
+    variants = sorted({k.split("__", 1)[0] for k in values if "__" in k})
+    closing, distance = [], {}
+    for variant in variants:
+        names = {k.split("__", 1)[1]: v for k, v in values.items() if k.startswith(variant + "__")}
+        try:
+            holds = evaluate_rule(row["rule"], names, row["id"])
+        except ClaimError:
+            continue                      # this variant lacks a metric the rule reads: it cannot decide
+        if holds:
+            closing.append(variant)
+        paper, ours = _paper_number(row["paper_value"]), names.get(row["metric"])
+        if paper and isinstance(ours, (int, float)) and ours * paper > 0:
+            distance[variant] = abs(math.log(ours / paper))
+    if closing:
+        return f"closed by {', '.join(closing)} (the claim's rule holds on {ablation}'s metrics of that variant)"
+    closest = min(distance, key=distance.get) if distance else None
+    return ("unexplained: no variant of " + ablation + " closes the gap"
+            + (f"; closest: {closest} ({math.exp(distance[closest]):.3g}x from the paper)" if closest else ""))
+
+
+def add_explanations(claims: pd.DataFrame, metrics_dir: Path | str) -> pd.DataFrame:
+    """``claims`` (from :func:`evaluate_claims`) with the ``explanation`` column after ``verdict``."""
+    out = claims.copy()
+    gap = out.verdict.isin(["partly", "not reproduced"])
+    out["explanation"] = [explain(row, metrics_dir) if g else "" for (_, row), g in zip(out.iterrows(), gap)]
+    columns = list(claims.columns)
+    columns.insert(columns.index("verdict") + 1, "explanation")
+    return out[columns]

@@ -22,7 +22,7 @@ import pandas as pd
 import yaml
 
 from .artifacts import BENCHMARKS, FIGURES, METRICS, TABLES, atomic_path, write_json, write_text
-from .claims import DECLARED_VARIANTS, KINDS, VERDICTS, evaluate_claims, load_registry, verdict
+from .claims import ABLATIONS, DECLARED_VARIANTS, KINDS, VERDICTS, add_explanations, evaluate_claims, load_registry, verdict
 from .paper_values import paper_beside_ours
 from .stages import STAGES
 
@@ -164,7 +164,7 @@ def discrepancies(claims: pd.DataFrame, n: int = 5) -> pd.DataFrame:
             rows.append({"claim": _link(c), "paper": c.paper_value, "ours": _short(ours),
                          "factor": abs(ours / paper) if abs(ours) >= abs(paper) else abs(paper / ours),
                          "verdict": c.verdict,
-                         "explanation": c.get("explanation", "") or "unexplained (no variant run yet)"})
+                         "explanation": c.get("explanation", "") or "unexplained (no ablation or variant covers it yet)"})
     table = pd.DataFrame(rows, columns=["claim", "paper", "ours", "factor", "verdict", "explanation"])
     table = table.sort_values("factor", ascending=False, kind="stable").head(n)
     return table.assign(factor=table.factor.map(lambda f: f"{f:.3g}x"))
@@ -252,6 +252,7 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
     supports = _figure_claims(mine)
     out = [f"# {REPORTS[prefix]}", "", "[Summary](README.md) · [claims.csv](claims.csv)", "",
            "Contents: [Claims](#claims) · " + ("[Declared variants](#declared-variants) · " if prefix == "r3" else "")
+           + ("[Why our numbers differ](#why-our-numbers-differ) · " if prefix == "r1" else "")
            + "[Findings beyond the report](#findings-beyond-the-report) · "
            "[Published tables beside ours](#published-tables-beside-ours) · [Our tables](#our-tables) · "
            "[Figures](#figures)", "", "## Claims", ""]
@@ -273,6 +274,8 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
         out += [_md(shown), ""]
     if prefix == "r3":
         out += declared_variants_section(root, claims)
+    if prefix == "r1":
+        out += why_numbers_differ(mine)
     out += ["## Findings beyond the report", ""]
     extra = beyond[beyond.report == prefix.upper()]
     out += [_md(extra.assign(evidence=extra.evidence.map(_evidence_links))[
@@ -307,6 +310,21 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
         claims_line = _supports(supports, fig.stem)
         out += [f"### {fig.stem}", "", f"![{fig.stem}](figures/{fig.name})", "", _caption(fig) + claims_line, ""]
     return "\n".join(out).rstrip() + "\n"
+
+
+def why_numbers_differ(claims: pd.DataFrame) -> list[str]:
+    """The partly / not reproduced findings with their computed explanation (``claims.explain``)."""
+    gaps = claims[(claims.kind == "finding") & claims.verdict.isin(["partly", "not reproduced"])]
+    out = ["## Why our numbers differ", "",
+           "Each finding that is partly or not reproduced, with its explanation computed from the protocol ablation "
+           f"({', '.join(f'`{a}`' for a in sorted(set(ABLATIONS.values())))}): a variant closes a gap when the claim's own rule "
+           "holds on that variant's metrics (declared before the ablation ran). Claims outside the ablation's reach say so.", ""]
+    if not len(gaps):
+        return out + ["_(none)_", ""]
+    table = pd.DataFrame({"claim": [_link(c) for c in gaps.itertuples()], "paper": gaps.paper_value,
+                          "ours": gaps.our_value.map(_short), "verdict": gaps.verdict,
+                          "explanation": gaps.explanation.replace("", "no ablation row covers this claim (or it has not run)")})
+    return out + [_md(table), ""]
 
 
 def penalty_readings(root: Path, claims: pd.DataFrame) -> pd.DataFrame:
@@ -403,6 +421,7 @@ def summary_page(root: Path, claims: pd.DataFrame, beyond: pd.DataFrame, counts:
 def build_report(root: Path | str = ".") -> str:
     root = Path(root)
     claims = evaluate_claims(load_registry(root / "data/claims/registry.csv"), root / METRICS, STAGE_NAMES)
+    claims = add_explanations(claims, root / METRICS)
     flagged = flagged_runs(root)
     claims["rests_on_flagged_runs"] = [run_flags(c, flagged) if c.results.startswith("r3_") else ""
                                        for c in claims.itertuples()]
