@@ -187,6 +187,59 @@ stages:
     - reports/metrics/r1_40_cartpole_more_data_timing.json: {cache: false}
     metrics:
     - reports/metrics/r1_40_cartpole_more_data_headline.json: {cache: false}
+  r1_50_cartpole_ablation:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r1/50_cartpole_ablation.ipynb
+    deps:
+    - notebooks/r1/50_cartpole_ablation.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/analysis/__init__.py
+    - src/reprolib/analysis/prediction_metrics.py
+    - src/reprolib/common/__init__.py
+    - src/reprolib/common/torch_training.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/cartpole.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r1_cartpole_ablation.py
+    - src/reprolib/experiments/r1_cartpole_models.py
+    - src/reprolib/experiments/r1_cartpole_trajectories.py
+    - src/reprolib/models/__init__.py
+    - src/reprolib/models/normalize.py
+    - src/reprolib/models/one_step.py
+    - src/reprolib/models/trajectory.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/policies/__init__.py
+    - src/reprolib/policies/cmaes.py
+    - src/reprolib/policies/lqr.py
+    - src/reprolib/policies/nn.py
+    - src/reprolib/policies/trajectories.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    - data/r1/trajectories
+    - reports/metrics/r1_30_cartpole_models.json
+    - data/r1_protocol.csv
+    params:
+    - r1_50_cartpole_ablation
+    outs:
+    - data/r1/ablation
+    - reports/tables/r1_protocol.csv: {cache: false}
+    - reports/tables/r1_protocol.md: {cache: false}
+    - reports/tables/r1_ablation_lqr.csv: {cache: false}
+    - reports/tables/r1_ablation_lqr.md: {cache: false}
+    - reports/tables/r1_ablation_metric_sources.csv: {cache: false}
+    - reports/tables/r1_ablation_metric_sources.md: {cache: false}
+    - reports/tables/r1_ablation_lqr_timing.csv: {cache: false}
+    - reports/tables/r1_ablation_lqr_timing.md: {cache: false}
+    - reports/figures/r1_ablation_lqr.png: {cache: false}
+    - reports/metrics/r1_50_cartpole_ablation.json: {cache: false}
+    - reports/metrics/r1_50_cartpole_ablation_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r1_50_cartpole_ablation_headline.json: {cache: false}
   r2_10_lane_dataset:
     cmd: python -m reprolib.pipeline.run_notebook notebooks/r2/10_lane_dataset.ipynb
     deps:
@@ -1075,6 +1128,14 @@ stages:
     - reports/metrics/r1_40_cartpole_more_data.json
     - reports/metrics/r1_40_cartpole_more_data_headline.json
     - reports/metrics/r1_40_cartpole_more_data_timing.json
+    - reports/tables/r1_protocol.csv
+    - reports/tables/r1_ablation_lqr.csv
+    - reports/tables/r1_ablation_metric_sources.csv
+    - reports/tables/r1_ablation_lqr_timing.csv
+    - reports/figures/r1_ablation_lqr.png
+    - reports/metrics/r1_50_cartpole_ablation.json
+    - reports/metrics/r1_50_cartpole_ablation_headline.json
+    - reports/metrics/r1_50_cartpole_ablation_timing.json
     - reports/tables/r2_dataset_scenarios.csv
     - reports/tables/r2_table2_1_position_range.csv
     - reports/tables/r2_table2_2_velocity_range.csv

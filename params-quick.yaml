@@ -30,6 +30,13 @@ r1_40_cartpole_more_data:
   trajectory_epochs: 3
   n_boot: 1000
 
+r1_50_cartpole_ablation:
+  trajectory_epochs: 3
+  n_train_more: 80
+  anchor_epochs: 2
+  n_boot: 1000
+  n_workers: 1
+
 r2_10_lane_dataset:
   n_scenarios: 3
   n_steps: 200

@@ -22,6 +22,8 @@ r1_20_cartpole_trajectories:
   max_iter: 100
   n_survival_runs: 50
   n_workers: 2
+  lqr_gain_low: 0.5    # LQR gain factors U(0.5, 1.5): our choice (the reference code: U(1, 1.5); "chaotic" U(0, 0.75))
+  lqr_gain_high: 1.5
 
 r1_30_cartpole_models:
   seed: 0
@@ -41,6 +43,25 @@ r1_40_cartpole_more_data:
   n_seeds: 1
   trajectory_epochs: 30
   n_boot: 10000
+
+# Issue 12, LQR side: 12 protocol variants x 3 seeds. Cost estimated from the quick run (37 s) and from paper-size
+# timings of one model per recipe, both measured here at load ~2.5 on the 2 cores: a gradient step costs ~3.3 ms at
+# batch 256 and ~2 ms at batch 32. Per model: today's recipe 2940 steps (~10 s), all pairs 5880 (~20 s), 1000
+# trajectories 29310 (~100 s), the anchor recipe 62500 (~125 s); 21 models (7 data x recipe pairs x 3 seeds) take
+# ~1200 s to train, new LQR datasets ~1 min, evaluations ~2 min: ~25 min in one process, ~15 min with n_workers 2
+# (about twice that if the cores are shared). Not resumable; within the 60-minute budget.
+r1_50_cartpole_ablation:
+  seed: 0
+  n_seeds: 3
+  trajectory_epochs: 30    # r1/30's
+  n_train_more: 1000       # R1 6.2's suggestion
+  all_pairs_samples: 50000
+  anchor_epochs: 50        # conf/models/t.yaml @ 6d92882 of natolambert/continuousprediction
+  anchor_batch_size: 32
+  anchor_lr: 0.0004
+  anchor_samples: 40000    # its max_size 50000 x split 0.8
+  n_boot: 10000
+  n_workers: 2
 
 r2_10_lane_dataset:
   seed: 0

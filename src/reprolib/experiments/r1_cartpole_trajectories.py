@@ -15,7 +15,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 import pandas as pd
-from pydantic import Field, NonNegativeInt, PositiveInt
+from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveInt
 from typing import Annotated
 
 from ..envs.cartpole import rollout
@@ -43,7 +43,13 @@ class CartpoleTrajectoriesParams:
     max_iter: PositiveInt = 40          # CMA-ES generations per run (paper profile: 100)
     n_survival_runs: PositiveInt = 8    # Figure 5b: CMA-ES runs on the steps-survived objective
     n_workers: PositiveInt = 2          # processes for independent CMA-ES runs
+    lqr_gain_low: NonNegativeFloat = 0.5   # LQR gains K* x F, F_ij ~ U(low, high): our choice (the reference
+    lqr_gain_high: NonNegativeFloat = 1.5  # code draws U(1, 1.5), "chaotic" U(0, 0.75); see policies.lqr)
     output_root: str = "scratch"        # "." in the DVC stage; interactive runs never overwrite data/
+
+    def __post_init__(self):
+        if not self.lqr_gain_low <= self.lqr_gain_high:
+            raise ValueError(f"need lqr_gain_low <= lqr_gain_high, got {self.lqr_gain_low} > {self.lqr_gain_high}")
 
 
 def class_seed(seed: int, name: str, split: str, stream: int = 0) -> int:
@@ -69,7 +75,8 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
     R1 trains and evaluates on asymptotically stable trajectories only (section 5.2.1). Trajectories
     are drawn in rounds (round r uses its own seed, derived from the dataset seed), each one judged
     by :func:`long_run_stable` (100 s re-roll); the first ``n`` stable ones in draw order are kept.
-    ``params`` has seed, n_train, n_test, popsize, max_iter and n_workers. ``cache_dir``: the CMA-ES
+    ``params`` has seed, n_train, n_test, popsize, max_iter, n_workers and (for LQR) lqr_gain_low and
+    lqr_gain_high (the element-wise gain factor range). ``cache_dir``: the CMA-ES
     chunk cache of :func:`~reprolib.policies.trajectories.generate_nn_dataset` (every round's chunks
     are keyed by the round's seed, so they share it); LQR rounds are one cheap rollout, not cached.
     """
@@ -84,7 +91,7 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
         count = n if round_ == 0 else missing + missing // 2 + 1  # over-draw later rounds a little
         round_seed = run_seeds(seed, round_ + 1)[round_]
         if name == "lqr":
-            ds = generate_lqr_dataset(count, round_seed)
+            ds = generate_lqr_dataset(count, round_seed, low=params.lqr_gain_low, high=params.lqr_gain_high)
         else:
             ds = generate_nn_dataset(class_depth(name), count, round_seed, n_workers=params.n_workers,
                                      cache_dir=cache_dir, popsize=params.popsize, max_iter=params.max_iter)

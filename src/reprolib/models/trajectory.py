@@ -7,6 +7,9 @@ Training samples
 - ``all_pairs=True`` (the reference implementation): every pair ``0 <= i < j <= T`` of each
   trajectory, input ``(s_i, j - i, theta)``, target ``s_j``, each pair kept independently with
   probability ``pair_fraction`` (default 0.05; a ``np.random.default_rng`` stream of the seed).
+- ``max_samples`` (default None: all): if more samples than that were built, a random subset of
+  ``max_samples`` of them (without replacement, drawn from the same stream after the thinning) is kept --
+  the reference implementation's ``max_size`` cap (its cartpole recipe: 5 % of the pairs, at most 50k).
 
 The time input is the horizon ``j - i`` in control steps (not seconds). Each input block has its own
 scaler fitted on the training samples: states z-scored, time and theta min-max to [-1, 1]; the
@@ -14,10 +17,12 @@ output (absolute state ``s_j``) is z-scored -- the reference's cartpole choices.
 normalised output space, Adam on shuffled minibatches; default MLP 3 x 250 ReLU (the reference),
 30 epochs of batch 256.
 
-"No-policy" test (R1 section 6.3, ``zero_theta=True``): the RAW policy parameters are set to zero
-and then pass through the fitted theta scaler, as zeroing the parameters "before inputting them
-into the dynamics model" means; raw zero is generally not zero after min-max scaling (for LQR
-gains K* scaled by U(0.5, 1.5) it maps to about +-2, outside the training range [-1, 1]).
+"No-policy" test (R1 section 6.3, ``zero_theta=True``): by default (``zero_in="raw"``) the RAW policy
+parameters are set to zero and then pass through the fitted theta scaler, as zeroing the parameters
+"before inputting them into the dynamics model" means; raw zero is generally not zero after min-max
+scaling (for LQR gains K* scaled by U(0.5, 1.5) it maps to about +-2, outside the training range
+[-1, 1]). ``zero_in="scaled"`` is the other reading: the SCALED theta input is zero, i.e. the raw
+parameters are the midpoint of their training range (:func:`scaled_zero_theta`).
 
 Seeding, thread count and :class:`~reprolib.models.one_step.TrainingDiverged` follow
 :mod:`reprolib.models.one_step`. Predictions keep inf/NaN.
@@ -48,6 +53,7 @@ class TrajectoryConfig:
     weight_decay: float = 0.0
     all_pairs: bool = False
     pair_fraction: float = 0.05       # used only with all_pairs=True
+    max_samples: int | None = None    # keep at most this many samples (random subset); None keeps all
     state_scaler: str = "standard"    # on s_i inputs
     time_scaler: str = "minmax"       # on j - i, onto [-1, 1]
     theta_scaler: str = "minmax"      # on theta, onto [-1, 1]
@@ -60,6 +66,8 @@ class TrajectoryConfig:
             raise ValueError(f"unknown activation {self.activation!r}; allowed: {', '.join(ACTIVATIONS)}")
         if not 0 < self.pair_fraction <= 1:
             raise ValueError(f"pair_fraction must be in (0, 1], got {self.pair_fraction}")
+        if self.max_samples is not None and self.max_samples < 1:
+            raise ValueError(f"max_samples must be >= 1 or None, got {self.max_samples}")
         for name in ("state_scaler", "time_scaler", "theta_scaler", "output_scaler"):
             if getattr(self, name) not in SCALER_KINDS:
                 raise ValueError(f"{name}={getattr(self, name)!r}; allowed: {', '.join(SCALER_KINDS)}")
@@ -108,6 +116,9 @@ def training_samples(states: np.ndarray, theta: np.ndarray, config: TrajectoryCo
         traj = np.repeat(np.arange(n), T1 - 1)
         i = np.zeros(traj.size, dtype=int)
         j = np.tile(np.arange(1, T1), n)
+    if config.max_samples is not None and traj.size > config.max_samples:
+        keep = np.sort(rng.choice(traj.size, size=config.max_samples, replace=False))
+        traj, i, j = traj[keep], i[keep], j[keep]
     return states[traj, i], (j - i).astype(float), theta[traj], states[traj, j]
 
 
@@ -131,10 +142,20 @@ def train_trajectory(dataset: dict, config: TrajectoryConfig = TrajectoryConfig(
     return model
 
 
-def predict(model: TrajectoryModel, s0, theta, T: int, zero_theta: bool = False) -> np.ndarray:
+ZERO_IN = ("raw", "scaled")
+
+
+def scaled_zero_theta(model: TrajectoryModel) -> np.ndarray:
+    """The raw policy parameters ``(P,)`` whose scaled input is zero: the midpoint of the training range
+    for the min-max theta scaler (the mean for a z-scoring one)."""
+    return np.asarray(model.scalers["theta"].inverse(np.zeros((1, model.n_theta))), dtype=float)[0]
+
+
+def predict(model: TrajectoryModel, s0, theta, T: int, zero_theta: bool = False, zero_in: str = "raw") -> np.ndarray:
     """Predicted trajectories ``(n, T+1, 4)`` from ``s0 (n, 4)`` and ``theta (n, P)``; slot 0 is ``s0``.
 
-    ``zero_theta=True`` zeroes the raw policy parameters before scaling (R1's "no-policy" test).
+    ``zero_theta=True`` is R1's "no-policy" test: ``zero_in="raw"`` (default) zeroes the raw policy
+    parameters before scaling, ``zero_in="scaled"`` makes the scaled input zero (:func:`scaled_zero_theta`).
     """
     s0, theta = np.asarray(s0, dtype=float), np.asarray(theta, dtype=float)
     if s0.ndim != 2 or s0.shape[1] != STATE_DIM:
@@ -143,9 +164,11 @@ def predict(model: TrajectoryModel, s0, theta, T: int, zero_theta: bool = False)
         raise ValueError(f"theta must be (n={s0.shape[0]}, P={model.n_theta}), got {theta.shape}")
     if T < 0:
         raise ValueError(f"T must be >= 0, got {T}")
+    if zero_in not in ZERO_IN:
+        raise ValueError(f"unknown zero_in {zero_in!r}; allowed: {', '.join(ZERO_IN)}")
     n = s0.shape[0]
     if zero_theta:
-        theta = np.zeros_like(theta)
+        theta = np.zeros_like(theta) if zero_in == "raw" else np.broadcast_to(scaled_zero_theta(model), theta.shape)
     out = np.empty((n, T + 1, STATE_DIM))
     out[:, 0] = s0
     if T > 0:

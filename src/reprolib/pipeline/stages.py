@@ -132,6 +132,15 @@ _PRIMARY: tuple[Stage, ...] = (
         figures=("r1_future_7_1_gap",),
     ),
     Stage(
+        "r1_50_cartpole_ablation",
+        notebook="notebooks/r1/50_cartpole_ablation.ipynb",
+        inputs=("data/r1/trajectories", "reports/metrics/r1_30_cartpole_models.json", "data/r1_protocol.csv"),
+        data=("data/r1/ablation",),
+        tables=("r1_protocol", "r1_ablation_lqr", "r1_ablation_metric_sources"),
+        timing_tables=("r1_ablation_lqr_timing",),
+        figures=("r1_ablation_lqr",),
+    ),
+    Stage(
         "r2_10_lane_dataset",
         notebook="notebooks/r2/10_lane_dataset.ipynb",
         data=("data/r2/lane_runs", "data/r2/lane_preprocessing.npz"),

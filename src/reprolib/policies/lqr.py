@@ -31,9 +31,14 @@ def lqr_action(state, K) -> np.ndarray:
 def sample_lqr_gains(K, n: int, rng: np.random.Generator, low: float = 0.5, high: float = 1.5) -> np.ndarray:
     """``n`` perturbed LQR gains ``(n, *K.shape)``: ``K * F`` with every factor ``F_ij ~ U(low, high)``.
 
-    Each element of the optimal ``K`` is scaled by its own factor (the reference implementation's
-    scheme for a population of LQR policies). Such gains need not all stabilise the system: with
-    R1's cartpole and the default range about 9 % of them do not (discrete-time, linearised).
+    Each element of the optimal ``K`` is scaled by its own factor. The default range U(0.5, 1.5) is OUR
+    choice (R1 only says "LQR policies"): it is not the reference implementation's. That code
+    (natolambert/continuousprediction, ``cartpole_lqr.py``, ``collect_data_lqr``) also scales K element-wise,
+    but draws U(1, 1.5) in its default ("stable") branch and U(0, 0.75) in its "chaotic" data mode
+    (U(-0.75, 0.75) in "unstable"); ``r1/20`` takes the range from its ``lqr_gain_low`` / ``lqr_gain_high``
+    parameters and ``r1/50`` measures the anchor's ranges. Such gains need not all stabilise the system:
+    with R1's cartpole and the default range about 8-9 % of them do not (discrete-time, linearised;
+    U(1, 1.5): none, U(0, 0.75): about 76 %).
     """
     K = np.asarray(K, dtype=float)
     if n < 0:
