@@ -1012,21 +1012,26 @@ stages:
     - python benchmarks/cmaes_population_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed} --depths 1
     - python benchmarks/a3c_workers.py --episodes-per-worker ${benchmarks.a3c_episodes_per_worker} --seed ${benchmarks.seed}
     - python benchmarks/lane_surrogate_speed.py --steps ${benchmarks.lane_steps} --seed ${benchmarks.seed}
+    - python benchmarks/reacher_batched_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}
     deps:
     - benchmarks/cartpole_rollout.py
     - benchmarks/cmaes_population_rollout.py
     - benchmarks/a3c_workers.py
     - benchmarks/lane_surrogate_speed.py
+    - benchmarks/reacher_batched_rollout.py
     - src/reprolib/__init__.py
     - src/reprolib/common/__init__.py
     - src/reprolib/common/torch_training.py
     - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/arm_dynamics.py
     - src/reprolib/envs/assets/ackermann_car.urdf
+    - src/reprolib/envs/assets/reacher3d.urdf
     - src/reprolib/envs/bullet.py
     - src/reprolib/envs/car.py
     - src/reprolib/envs/cartpole.py
     - src/reprolib/envs/mariner.py
     - src/reprolib/envs/path_following.py
+    - src/reprolib/envs/reacher.py
     - src/reprolib/envs/registry.py
     - src/reprolib/experiments/__init__.py
     - src/reprolib/experiments/r2_lane_dataset.py
@@ -1074,6 +1079,7 @@ stages:
     - reports/benchmarks/a3c_workers_ship.json: {cache: false}
     - reports/benchmarks/r3_env_step_cost.json: {cache: false}
     - reports/benchmarks/lane_surrogate_speed.json: {cache: false}
+    - reports/benchmarks/reacher_batched_rollout.json: {cache: false}
   report:
     cmd: python -m reprolib.pipeline.report
     deps:
@@ -1307,6 +1313,7 @@ stages:
     - reports/benchmarks/a3c_workers_ship.json
     - reports/benchmarks/r3_env_step_cost.json
     - reports/benchmarks/lane_surrogate_speed.json
+    - reports/benchmarks/reacher_batched_rollout.json
     outs:
     - reports/README.md: {cache: false}
     - reports/r1.md: {cache: false}

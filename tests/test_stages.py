@@ -15,6 +15,7 @@ DVC = yaml.safe_load((ROOT / "dvc.yaml").read_text())
 #: Modules that belong to one report; a stage of another report must not depend on them.
 OWNED = {
     "r1": ("src/reprolib/policies/", "src/reprolib/models/", "src/reprolib/analysis/", "src/reprolib/envs/cartpole.py",
+           "src/reprolib/envs/reacher.py", "src/reprolib/envs/arm_dynamics.py",
            "src/reprolib/plotting/r1.py", "src/reprolib/experiments/r1_"),
     "r2": ("src/reprolib/lane/", "src/reprolib/experiments/r2_"),
     "r3": ("src/reprolib/rl/", "src/reprolib/paths.py", "src/reprolib/envs/path_following.py",

@@ -267,10 +267,11 @@ STAGES: tuple[Stage, ...] = _PRIMARY + _R3_VARIANTS + (
             "benchmarks/cmaes_population_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed} --depths 1",
             "benchmarks/a3c_workers.py --episodes-per-worker ${benchmarks.a3c_episodes_per_worker} --seed ${benchmarks.seed}",
             "benchmarks/lane_surrogate_speed.py --steps ${benchmarks.lane_steps} --seed ${benchmarks.seed}",
+            "benchmarks/reacher_batched_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}",
         ),
         inputs=("data/r2/surrogates",),
         benchmarks=("cartpole_batched_rollout", "cmaes_population_rollout", "r1_dataset_generation", "a3c_workers_car",
-                    "a3c_workers_ship", "r3_env_step_cost", "lane_surrogate_speed"),
+                    "a3c_workers_ship", "r3_env_step_cost", "lane_surrogate_speed", "reacher_batched_rollout"),
         timed=True,
     ),
 )
