@@ -42,9 +42,12 @@ def _run(repo: Path, *args: str) -> subprocess.CompletedProcess:
 
 
 def _project_files() -> list[str]:
+    """Tracked and untracked (not ignored) files, less anything under a stage's DVC data output: a stage
+    still running in this checkout has not yet had its output ignored, and a copy must not carry it."""
     listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
                             capture_output=True, text=True, check=True).stdout.split("\0")
-    return [f for f in listed if f and (ROOT / f).is_file()]
+    outputs = tuple(f"{d}/" for s in STAGES for d in s.data)
+    return [f for f in listed if f and (ROOT / f).is_file() and not (f + "/").startswith(outputs)]
 
 
 _FAILED: list[str] = []
