@@ -101,7 +101,8 @@ gradient through tanh vanishes) and ``update_shift``, the mean ``|z_after - z|``
 under the global actor right after the optimiser step (with several workers it includes the steps
 the others landed since the sync). An episode's record holds the step-weighted mean over its updates
 (one update per episode with the default ``t_max``). Computing them costs one extra actor forward pass
-per update, which is subtracted from the episode's wall and CPU times. The collapse rule that reads
+per update, whose wall time is subtracted from the episode's wall-clock columns and whose CPU time from
+``cpu_s``. The collapse rule that reads
 them is :func:`reprolib.rl.diagnostics.collapsed`.
 
 Timing (Table 2 of the report)
@@ -349,7 +350,7 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
         worker_episode = 0
         while _reserve_episode(counter, config.max_episodes):
             t_start, cpu_start = time.perf_counter(), time.process_time()
-            env_time, steps, reward_sum, abs_action_sum, diag_time = 0.0, 0, 0.0, 0.0, 0.0
+            env_time, steps, reward_sum, abs_action_sum, diag_time, diag_cpu = 0.0, 0, 0.0, 0.0, 0.0, 0.0
             diag = dict.fromkeys(DIAGNOSTIC_COLUMNS, 0.0)
             obs, _ = env.reset(seed=int(seeds[1]) if worker_episode == 0 else None)
             phases_start = dict(phases) if phases is not None else None
@@ -411,7 +412,7 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
                     with update_lock:
                         actor_opt.step()
                         critic_opt.step()
-                t_diag = time.perf_counter()                         # diagnostics, left out of the timing
+                t_diag, c_diag = time.perf_counter(), time.process_time()   # diagnostics, left out of the timing
                 with torch.no_grad():
                     z_after, _ = g_actor.pre_tanh(s_batch)
                     n = len(rewards)
@@ -420,8 +421,9 @@ def _worker(w: int, config: A3CConfig, g_actor: Actor, g_critic: Critic, actor_o
                     diag["share_saturated"] += float((mu.abs() > SATURATION).float().mean()) * n
                     diag["update_shift"] += float((z_after - z).abs().mean()) * n
                 diag_time += time.perf_counter() - t_diag
+                diag_cpu += time.process_time() - c_diag
             episode_s = time.perf_counter() - t_start - diag_time
-            cpu_s = time.process_time() - cpu_start - diag_time
+            cpu_s = time.process_time() - cpu_start - diag_cpu
             results.put(("episode", {
                 "worker": w, "worker_episode": worker_episode, "reward": reward_sum,
                 "scaled_reward": reward_sum / max_reward if max_reward else float("nan"),
