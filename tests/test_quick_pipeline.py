@@ -140,7 +140,6 @@ def test_editing_r3_figure_helpers_reruns_no_r1_or_r2_stage(repo):
     # The forced reruns rewrote wall-clock files: the report's inputs, and the run directories that stages
     # downstream of a forced stage read (A3C runs keep episodes_timing.csv beside their results; the
     # result files themselves are byte-identical, checked above). Nothing else may have changed.
-    forced_data = {d for name in DETERMINISM_STAGES for d in stage(name).data}
-    downstream = {s.name for s in STAGES if forced_data & set(s.inputs)}
-    assert downstream == {"r3_70_a3c_runs"}, downstream        # the exemption stays as small as this
-    assert not before - {"report"} - downstream, f"a rerun with the same seed changed the inputs of {sorted(before)}"
+    assert set(stage("r3_60_a3c_stability").data) & set(stage("r3_70_a3c_runs").inputs)   # why r3_70 is exempt
+    exempt = {"report", "r3_70_a3c_runs"}
+    assert not before - exempt, f"a rerun with the same seed changed the inputs of {sorted(before)}"
