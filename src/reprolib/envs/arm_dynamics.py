@@ -714,7 +714,7 @@ _FRAME = reacher.OBS_DIM + N_JOINTS + 3     # rows per recorded step: observatio
 
 def rollout(policy_fn: Callable[[np.ndarray], np.ndarray], q0, q_dot0, goal, steps: int,
             params: ReacherParams = ReacherParams(), ctrl_cost_weight: float = reacher.CTRL_COST_WEIGHT,
-            arm: ArmBatch | None = None, trajectories: bool = True) -> Rollout:
+            arm: ArmBatch | None = None, trajectories: bool = True, policy_reads_q: bool = False) -> Rollout:
     """Roll ``B`` arms for ``steps`` control steps under ``policy_fn``, exactly as ``Reacher3dEnv`` steps.
 
     ``policy_fn`` maps observations ``(B, 21)`` (:func:`reprolib.envs.reacher.observation`; a strided view)
@@ -723,6 +723,8 @@ def rollout(policy_fn: Callable[[np.ndarray], np.ndarray], q0, q_dot0, goal, ste
     ``(B, 5)``, ``goal`` ``(B, 3)`` or ``(3,)``. Rewards are the env's (:func:`reprolib.envs.reacher.reward`:
     the tip after each step, the normalised action). ``arm`` (an :class:`ArmBatch`) overrides ``params``.
     ``trajectories=False`` keeps only the rewards and the final state (policy search: constant memory).
+    ``policy_reads_q=True`` calls ``policy_fn(observations, q)`` with the joint angles ``q (B, 5)`` (rad)
+    as well (a joint-space controller: the observation holds only cos q and sin q).
     """
     if not (isinstance(steps, (int, np.integer)) and steps >= 0):
         raise ValueError(f"steps must be an int >= 0, got {steps!r}")
@@ -756,7 +758,8 @@ def rollout(policy_fn: Callable[[np.ndarray], np.ndarray], q0, q_dot0, goal, ste
 
     f = record(0, q, qd)
     for t in range(steps):
-        a = np.asarray(policy_fn(f[:reacher.OBS_DIM].T), dtype=float)
+        obs = f[:reacher.OBS_DIM].T
+        a = np.asarray(policy_fn(obs, f[21:26].T) if policy_reads_q else policy_fn(obs), dtype=float)
         if a.shape in ((B,), (B, 1)):
             a = np.broadcast_to(a.reshape(B, 1), (B, N_JOINTS))
         if a.shape != (B, N_JOINTS) or not np.all(np.isfinite(a)):

@@ -155,6 +155,64 @@ class _OwnGlobalRandomState:
         return False
 
 
+def check_seeds(seeds) -> list:
+    """``seeds`` as a list, each an int >= 0 (ValueError naming the first bad one)."""
+    seeds = list(seeds)
+    for seed in seeds:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seeds must be ints >= 0, got {seed!r}")
+    return seeds
+
+
+@dataclasses.dataclass
+class LockstepRun:
+    """One CMA-ES run of a lockstep batch (:func:`run_lockstep`): its strategy, its own copy of NumPy's
+    global RNG state, the start it is optimised for (any 1-D array: a cartpole state, a reacher's
+    ``[q0, q_dot0, goal]``), and the best parameters and cost evaluated so far."""
+
+    es: cma.CMAEvolutionStrategy
+    holder: _OwnGlobalRandomState
+    start: np.ndarray
+    theta: np.ndarray
+    cost: float = np.inf
+    evals: int = 0
+
+    @classmethod
+    def start_from_zero(cls, n_params: int, sigma0: float, options: dict, rng: np.random.Generator,
+                        start) -> "LockstepRun":
+        """A run from the zero vector with step size ``sigma0``; pycma's seed is drawn from ``rng``."""
+        holder = _OwnGlobalRandomState()
+        with holder:
+            es = cma.CMAEvolutionStrategy(n_params * [0.0], sigma0, {**options, "seed": int(rng.integers(1, 2**31 - 1))})
+        return cls(es, holder, np.asarray(start, dtype=float), np.zeros(n_params))
+
+
+def run_lockstep(runs: list[LockstepRun], population_cost) -> list[LockstepRun]:
+    """Step independent CMA-ES runs in lockstep until each stops: every generation, the populations
+    of all active runs go to ONE call ``population_cost(population (N, P), starts (N, d)) -> (N,)``
+    (row j of ``population`` is evaluated from ``starts[j]``, its run's start). Each run's result
+    is bit-identical to running it alone (its own RNG state, its own pycma strategy)."""
+    active = [run for run in runs if not run.es.stop()]
+    while active:
+        pops = []
+        for run in active:
+            with run.holder:
+                pops.append(np.asarray(run.es.ask()))
+        starts = np.concatenate([np.broadcast_to(run.start, (len(pop), run.start.size)) for run, pop in zip(active, pops)])
+        costs = population_cost(np.concatenate(pops), starts)
+        k = 0
+        for run, pop in zip(active, pops):
+            c, k = costs[k:k + len(pop)], k + len(pop)
+            with run.holder:
+                run.es.tell(list(pop), c.tolist())
+            run.evals += len(pop)
+            j = int(np.argmin(c))
+            if c[j] < run.cost:
+                run.theta, run.cost = pop[j].copy(), float(c[j])
+        active = [run for run in active if not run.es.stop()]
+    return runs
+
+
 def search_policies(depth: int, seeds, objective: str = DEFAULT_OBJECTIVE, s0s=None, popsize: int | None = None,
                     max_iter: int = DEFAULT_MAX_ITER, sigma0: float | None = None, horizon: int = 250,
                     params: CartPoleParams = CartPoleParams(), s0_scale: float = S0_SCALE,
@@ -172,10 +230,7 @@ def search_policies(depth: int, seeds, objective: str = DEFAULT_OBJECTIVE, s0s=N
     if popsize < 2 or max_iter < 1 or not sigma0 > 0 or horizon < 1:
         raise ValueError(f"need popsize >= 2, max_iter >= 1, sigma0 > 0, horizon >= 1; got popsize={popsize}, "
                          f"max_iter={max_iter}, sigma0={sigma0}, horizon={horizon}")
-    seeds = list(seeds)
-    for seed in seeds:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seeds must be ints >= 0, got {seed!r}")
+    seeds = check_seeds(seeds)
     if s0s is not None and len(s0s) != len(seeds):
         raise ValueError(f"s0s has {len(s0s)} states for {len(seeds)} seeds")
     options = {"popsize": popsize, "maxiter": max_iter, "CMA_diagonal": True, "CMA_stds": initial_stds(depth),
@@ -185,30 +240,10 @@ def search_policies(depth: int, seeds, objective: str = DEFAULT_OBJECTIVE, s0s=N
         rng = np.random.default_rng(seed)
         drawn = sample_initial_states(rng, 1, s0_scale)[0]
         s0 = drawn if s0s is None else np.asarray(s0s[k], dtype=float).reshape(4)
-        holder = _OwnGlobalRandomState()
-        with holder:
-            es = cma.CMAEvolutionStrategy(P * [0.0], sigma0, {**options, "seed": int(rng.integers(1, 2**31 - 1))})
-        runs.append(dict(es=es, holder=holder, s0=s0, theta=np.zeros(P), cost=np.inf, evals=0))
-    active = [run for run in runs if not run["es"].stop()]
-    while active:
-        pops = []
-        for run in active:
-            with run["holder"]:
-                pops.append(np.asarray(run["es"].ask()))
-        starts = np.concatenate([np.broadcast_to(run["s0"], (len(pop), 4)) for run, pop in zip(active, pops)])
-        costs = population_cost(np.concatenate(pops), starts, depth, objective, horizon, params)
-        k = 0
-        for run, pop in zip(active, pops):
-            c, k = costs[k:k + len(pop)], k + len(pop)
-            with run["holder"]:
-                run["es"].tell(list(pop), c.tolist())
-            run["evals"] += len(pop)
-            j = int(np.argmin(c))
-            if c[j] < run["cost"]:
-                run["theta"], run["cost"] = pop[j].copy(), float(c[j])
-        active = [run for run in active if not run["es"].stop()]
-    return [SearchResult(r["theta"], r["cost"], r["es"].countiter, r["evals"], r["s0"], depth, objective)
-            for r in runs]
+        runs.append(LockstepRun.start_from_zero(P, sigma0, options, rng, s0))
+    run_lockstep(runs, lambda pop, starts: population_cost(pop, starts, depth, objective, horizon, params))
+    return [SearchResult(r.theta, r.cost, r.es.countiter, r.evals, r.start, depth, objective) for r in runs]
+
 
 
 def search_policy(depth: int, seed: int, objective: str = DEFAULT_OBJECTIVE, s0=None, popsize: int | None = None,

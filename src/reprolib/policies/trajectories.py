@@ -238,20 +238,27 @@ def _expected_shapes(ds: dict) -> dict:
             "actions": (n, T), "cost": (n,)}
 
 
-def validate_dataset(ds: dict, source: str = "dataset") -> None:
-    """Raise ValueError naming ``source`` and the problem if ``ds`` breaks the schema (module docstring)."""
-    missing = [k for k in ARRAY_KEYS + META_KEYS if k not in ds]
+def check_dataset_keys(ds: dict, keys: tuple, policies: tuple, source: str) -> None:
+    """The schema checks every R1 dataset shares: exactly ``keys``, ``policy`` one of ``policies``,
+    integer ``depth`` and ``seed`` (ValueError naming ``source``)."""
+    missing = [k for k in keys if k not in ds]
     if missing:
-        raise ValueError(f"{source}: missing key(s) {', '.join(missing)}; required: {', '.join(ARRAY_KEYS + META_KEYS)}")
-    extra = sorted(set(ds) - set(ARRAY_KEYS + META_KEYS))
+        raise ValueError(f"{source}: missing key(s) {', '.join(missing)}; required: {', '.join(keys)}")
+    extra = sorted(set(ds) - set(keys))
     if extra:
-        raise ValueError(f"{source}: unexpected key(s) {', '.join(extra)}; allowed: {', '.join(ARRAY_KEYS + META_KEYS)}")
+        raise ValueError(f"{source}: unexpected key(s) {', '.join(extra)}; allowed: {', '.join(keys)}")
     policy = ds["policy"]
-    if not isinstance(policy, str) or policy not in POLICIES:
-        raise ValueError(f"{source}: policy {policy!r} not one of {', '.join(POLICIES)}")
+    if not isinstance(policy, str) or policy not in policies:
+        raise ValueError(f"{source}: policy {policy!r} not one of {', '.join(policies)}")
     for key in ("depth", "seed"):
         if isinstance(ds[key], bool) or not isinstance(ds[key], (int, np.integer)):
             raise ValueError(f"{source}: {key} must be an int, got {ds[key]!r}")
+
+
+def validate_dataset(ds: dict, source: str = "dataset") -> None:
+    """Raise ValueError naming ``source`` and the problem if ``ds`` breaks the schema (module docstring)."""
+    check_dataset_keys(ds, ARRAY_KEYS + META_KEYS, POLICIES, source)
+    policy = ds["policy"]
     allowed_depths = (-1,) if policy == "lqr" else DEPTHS
     if ds["depth"] not in allowed_depths:
         raise ValueError(f"{source}: depth {ds['depth']} not allowed for policy {policy!r}; "
@@ -275,13 +282,18 @@ def save_dataset(path: Path | str, ds: dict) -> Path:
 def load_dataset(path: Path | str) -> dict:
     """Read a dataset written by :func:`save_dataset`; ValueError naming the file if unreadable or off-schema."""
     path = Path(path)
-    raw = read_npz(path)
-    ds = dict(raw)
-    for key in META_KEYS:
+    ds = read_with_scalars(path, META_KEYS)
+    validate_dataset(ds, str(path))
+    return ds
+
+
+def read_with_scalars(path: Path | str, meta_keys) -> dict:
+    """An ``.npz`` dataset as a dict, its ``meta_keys`` (0-d arrays) turned into str / int scalars."""
+    ds = dict(read_npz(path))
+    for key in meta_keys:
         if key in ds:
             value = ds[key]
             if value.ndim != 0:
                 raise ValueError(f"{path}: {key} must be a scalar, got shape {value.shape}")
             ds[key] = str(value) if value.dtype.kind == "U" else value.item() if value.dtype.kind in "iu" else value
-    validate_dataset(ds, str(path))
     return ds
