@@ -2,11 +2,12 @@
 
 Conventions
 -----------
-- Trajectories are ``(n, T+1, 4)`` with s_0 in slot 0; errors and MSEs cover t = 1..T, shape ``(T,)``.
+- Trajectories are ``(n, T+1, S)`` with s_0 in slot 0 (any state dimension S >= 1, taken from the data
+  and the scaler: 4 on the cartpole, 21 on the reacher); errors and MSEs cover t = 1..T, shape ``(T,)``.
 - States are min-max normalised to [0, 1] per state dimension with the TRAINING set's min and max
   (:func:`fit_minmax`); the same scaler normalises prediction and ground truth of any split, so test
   states may fall outside [0, 1].
-- Eq. 21: ``MSE_t = (1/N) sum_i ||s_gt,i,t - s_pred,i,t||^2``: the squared norm SUMS the 4 normalised
+- Eq. 21: ``MSE_t = (1/N) sum_i ||s_gt,i,t - s_pred,i,t||^2``: the squared norm SUMS the S normalised
   dimensions, the mean runs over the N trajectories only.
 - A non-finite prediction (inf or NaN, e.g. a diverged one-step rollout) is an infinitely wrong
   prediction: its error is +inf, so means and sums become inf instead of NaN. Non-finite ground
@@ -20,18 +21,22 @@ import numpy as np
 
 from ..models.normalize import MinMaxScaler
 
+#: The cartpole's state dimension (kept for the cartpole studies' per-dimension readings); the metrics
+#: below take S from the data and the scaler.
 STATE_DIM = 4
 
 
 def fit_minmax(train_states) -> MinMaxScaler:
-    """[0, 1] min-max scaler per state dimension over all training trajectories and steps ``(..., 4)``."""
+    """[0, 1] min-max scaler per state dimension over all training trajectories and steps ``(..., S)``."""
     return MinMaxScaler((0.0, 1.0)).fit(train_states)
 
 
-def _check_pair(pred, truth) -> tuple[np.ndarray, np.ndarray]:
+def _check_pair(pred, truth, scaler) -> tuple[np.ndarray, np.ndarray]:
     pred, truth = np.asarray(pred, dtype=float), np.asarray(truth, dtype=float)
-    if truth.ndim != 3 or truth.shape[1] < 2 or truth.shape[2] != STATE_DIM:
-        raise ValueError(f"truth must be (n, T+1 >= 2, {STATE_DIM}), got {truth.shape}")
+    S = getattr(scaler, "n_features", None)
+    if truth.ndim != 3 or truth.shape[1] < 2 or truth.shape[2] < 1 or (S is not None and truth.shape[2] != S):
+        raise ValueError(f"truth must be (n, T+1 >= 2, {'S >= 1' if S is None else f'S={S}'} as the scaler), "
+                         f"got {truth.shape}")
     if pred.shape != truth.shape:
         raise ValueError(f"pred {pred.shape} and truth {truth.shape} must have the same shape")
     if not np.isfinite(truth).all():
@@ -41,7 +46,7 @@ def _check_pair(pred, truth) -> tuple[np.ndarray, np.ndarray]:
 
 def per_trajectory_errors(pred, truth, scaler: MinMaxScaler) -> np.ndarray:
     """``||scaler(truth_t) - scaler(pred_t)||^2`` for each trajectory and t = 1..T: ``(n, T)``."""
-    pred, truth = _check_pair(pred, truth)
+    pred, truth = _check_pair(pred, truth, scaler)
     with np.errstate(all="ignore"):
         err = np.sum((scaler.transform(truth[:, 1:]) - scaler.transform(pred[:, 1:])) ** 2, axis=-1)
     return np.where(np.isfinite(err), err, np.inf)
@@ -55,8 +60,8 @@ def per_step_mse(pred, truth, scaler: MinMaxScaler) -> np.ndarray:
 def zeros_baseline(truth, scaler: MinMaxScaler) -> np.ndarray:
     """Eq. 21 for R1's "naive prediction of all 0s", ``(T,)``.
 
-    The prediction is the RAW zero state (the upright equilibrium: "nothing moves"), normalised with
-    the training scaler like any prediction -- not zeros in normalised space, which would mean
+    The prediction is the RAW zero state (on the cartpole the upright equilibrium: "nothing moves"),
+    normalised with the training scaler like any prediction -- not zeros in normalised space, which would mean
     predicting every dimension's training minimum.
     """
     truth = np.asarray(truth, dtype=float)

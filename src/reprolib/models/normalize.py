@@ -1,7 +1,8 @@
 """Fitted per-feature scalers: z-score (:class:`Standardizer`) and min-max to a range (:class:`MinMaxScaler`).
 
 Both fit over every leading axis and keep one statistic per feature (the last axis), so ``fit`` on
-states ``(n, T+1, 4)`` gives four means / ranges. ``transform`` / ``inverse`` broadcast over any
+states ``(n, T+1, S)`` gives S means / ranges (S = 4 on the cartpole, 21 on the reacher); ``n_features``
+reads that count back. ``transform`` / ``inverse`` broadcast over any
 leading shape and accept NumPy arrays or torch tensors (returned in the input's type, dtype and
 device). A feature with zero spread (constant on the training set) is scaled by 1 instead of
 1/0, so it maps to a constant rather than to inf/NaN. ``to_dict`` / :func:`scaler_from_dict`
@@ -57,6 +58,12 @@ class Standardizer:
         self.mean, self.std = a.mean(axis=0), np.where(std > 0, std, 1.0)
         return self
 
+    @property
+    def n_features(self) -> int:
+        """Number of features (last-axis length) the scaler was fitted on."""
+        _check_fitted(self)
+        return int(self.mean.size)
+
     def transform(self, x):
         _check_fitted(self)
         return (x - _like(self.mean, x)) / _like(self.std, x)
@@ -95,6 +102,12 @@ class MinMaxScaler:
         lo, hi = a.min(axis=0), a.max(axis=0)
         self.min, self.span = lo, np.where(hi > lo, hi - lo, 1.0)
         return self
+
+    @property
+    def n_features(self) -> int:
+        """Number of features (last-axis length) the scaler was fitted on."""
+        _check_fitted(self)
+        return int(self.min.size)
 
     @property
     def _scale(self) -> float:

@@ -1,5 +1,9 @@
 """Trajectory-based dynamics model of R1 (Figure 2, section 5.2.2): ``(s_i, j - i, theta) -> s_j``.
 
+States are ``(n, T+1, S)`` for any state dimension S >= 1, taken from the data (cartpole S = 4,
+reacher S = 21); ``theta (n, P)``. The network input is ``[s_i (S), j - i (1), theta (P)]`` and its
+output ``s_j (S)``; actions are not used.
+
 Training samples
 ----------------
 - ``all_pairs=False`` (R1 as written): for each training trajectory the inputs ``(s_0, t, theta)``
@@ -36,7 +40,7 @@ import torch
 from torch import nn
 
 from .normalize import SCALER_KINDS, Scaler, make_scaler
-from .one_step import ACTIVATIONS, MLP, STATE_DIM, check_dataset, check_training_config, fit_regression, seeded_torch
+from .one_step import ACTIVATIONS, MLP, check_dataset, check_training_config, fit_regression, seeded_torch
 
 PREDICT_CHUNK = 65536  # rows per forward pass in predict()
 
@@ -74,25 +78,31 @@ class TrajectoryConfig:
 
 
 class TrajectoryModel(nn.Module):
-    """MLP on scaled ``[s_i (4), j - i (1), theta (P)]`` predicting the scaled absolute state ``s_j``."""
+    """MLP on scaled ``[s_i (S), j - i (1), theta (P)]`` predicting the scaled absolute state ``s_j (S)``.
+
+    S (``state_dim``) is read from the fitted ``scalers["output"]`` (and must match ``scalers["state"]``).
+    """
 
     def __init__(self, config: TrajectoryConfig, n_theta: int, scalers: dict[str, Scaler]):
         super().__init__()
         self.config, self.n_theta, self.scalers = config, n_theta, scalers
-        self.net = MLP(STATE_DIM + 1 + n_theta, STATE_DIM, config.hidden, config.activation)
+        self.state_dim = scalers["output"].n_features
+        if scalers["state"].n_features != self.state_dim:
+            raise ValueError(f"state scaler has {scalers['state'].n_features} features, output scaler {self.state_dim}")
+        self.net = MLP(self.state_dim + 1 + n_theta, self.state_dim, config.hidden, config.activation)
         self.train_losses: list[float] = []  # per-epoch mean loss, normalised output units
 
     def encode(self, s_i: np.ndarray, dt: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        """Scaled network input ``(M, 5 + P)`` from raw ``s_i (M, 4)``, ``dt (M,)`` steps, ``theta (M, P)``."""
+        """Scaled network input ``(M, S + 1 + P)`` from raw ``s_i (M, S)``, ``dt (M,)`` steps, ``theta (M, P)``."""
         sc = self.scalers
         return np.concatenate([sc["state"].transform(s_i), sc["time"].transform(dt.reshape(-1, 1)),
                                sc["theta"].transform(theta)], axis=1)
 
     def predict_states(self, s_i, dt, theta) -> np.ndarray:
-        """Raw ``s_j (M, 4)`` (float64) for raw inputs as in :meth:`encode`; inf/NaN pass through."""
+        """Raw ``s_j (M, S)`` (float64) for raw inputs as in :meth:`encode`; inf/NaN pass through."""
         s_i, dt, theta = (np.asarray(v, dtype=float) for v in (s_i, dt, theta))
         dtype = next(self.net.parameters()).dtype
-        out = np.empty((s_i.shape[0], STATE_DIM))
+        out = np.empty((s_i.shape[0], self.state_dim))
         with np.errstate(all="ignore"), torch.no_grad():
             x = self.encode(s_i, dt, theta)
             for start in range(0, x.shape[0], PREDICT_CHUNK):
@@ -103,7 +113,8 @@ class TrajectoryModel(nn.Module):
 
 def training_samples(states: np.ndarray, theta: np.ndarray, config: TrajectoryConfig,
                      rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Raw ``(s_i (M, 4), dt (M,), theta (M, P), s_j (M, 4))`` training samples (see module docstring)."""
+    """Raw ``(s_i (M, S), dt (M,), theta (M, P), s_j (M, S))`` training samples from ``states (n, T+1, S)``
+    and ``theta (n, P)`` (see module docstring)."""
     n, T1, _ = states.shape
     if config.all_pairs:
         i, j = np.triu_indices(T1, k=1)                 # all 0 <= i < j <= T
@@ -152,14 +163,14 @@ def scaled_zero_theta(model: TrajectoryModel) -> np.ndarray:
 
 
 def predict(model: TrajectoryModel, s0, theta, T: int, zero_theta: bool = False, zero_in: str = "raw") -> np.ndarray:
-    """Predicted trajectories ``(n, T+1, 4)`` from ``s0 (n, 4)`` and ``theta (n, P)``; slot 0 is ``s0``.
+    """Predicted trajectories ``(n, T+1, S)`` from ``s0 (n, S)`` and ``theta (n, P)``; slot 0 is ``s0``.
 
     ``zero_theta=True`` is R1's "no-policy" test: ``zero_in="raw"`` (default) zeroes the raw policy
     parameters before scaling, ``zero_in="scaled"`` makes the scaled input zero (:func:`scaled_zero_theta`).
     """
     s0, theta = np.asarray(s0, dtype=float), np.asarray(theta, dtype=float)
-    if s0.ndim != 2 or s0.shape[1] != STATE_DIM:
-        raise ValueError(f"s0 must be (n, {STATE_DIM}), got {s0.shape}")
+    if s0.ndim != 2 or s0.shape[1] != model.state_dim:
+        raise ValueError(f"s0 must be (n, S={model.state_dim}), got {s0.shape}")
     if theta.shape != (s0.shape[0], model.n_theta):
         raise ValueError(f"theta must be (n={s0.shape[0]}, P={model.n_theta}), got {theta.shape}")
     if T < 0:
@@ -169,12 +180,12 @@ def predict(model: TrajectoryModel, s0, theta, T: int, zero_theta: bool = False,
     n = s0.shape[0]
     if zero_theta:
         theta = np.zeros_like(theta) if zero_in == "raw" else np.broadcast_to(scaled_zero_theta(model), theta.shape)
-    out = np.empty((n, T + 1, STATE_DIM))
+    out = np.empty((n, T + 1, model.state_dim))
     out[:, 0] = s0
     if T > 0:
         t = np.tile(np.arange(1, T + 1, dtype=float), n)
         rows = np.repeat(np.arange(n), T)
-        out[:, 1:] = model.predict_states(s0[rows], t, theta[rows]).reshape(n, T, STATE_DIM)
+        out[:, 1:] = model.predict_states(s0[rows], t, theta[rows]).reshape(n, T, model.state_dim)
     return out
 
 
@@ -201,7 +212,7 @@ def train_ensemble(dataset: dict, config: TrajectoryConfig = TrajectoryConfig(),
 
 def predict_ensemble(models: list[TrajectoryModel], s0, theta, T: int,
                      zero_theta: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Member mean and spread (population std, ddof=0) of :func:`predict`, each ``(n, T+1, 4)``."""
+    """Member mean and spread (population std, ddof=0) of :func:`predict`, each ``(n, T+1, S)``."""
     if not models:
         raise ValueError("predict_ensemble needs at least one model")
     preds = np.stack([predict(m, s0, theta, T, zero_theta) for m in models])
