@@ -240,6 +240,110 @@ stages:
     - reports/metrics/r1_50_cartpole_ablation_timing.json: {cache: false}
     metrics:
     - reports/metrics/r1_50_cartpole_ablation_headline.json: {cache: false}
+  r1_60_reacher_trajectories:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r1/60_reacher_trajectories.ipynb
+    deps:
+    - notebooks/r1/60_reacher_trajectories.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/arm_dynamics.py
+    - src/reprolib/envs/assets/reacher3d.urdf
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/cartpole.py
+    - src/reprolib/envs/reacher.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r1_reacher_trajectories.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/r1.py
+    - src/reprolib/policies/__init__.py
+    - src/reprolib/policies/cmaes.py
+    - src/reprolib/policies/lqr.py
+    - src/reprolib/policies/nn.py
+    - src/reprolib/policies/pid.py
+    - src/reprolib/policies/reacher_trajectories.py
+    - src/reprolib/policies/trajectories.py
+    - src/reprolib/pipeline/run_notebook.py
+    params:
+    - r1_60_reacher_trajectories
+    outs:
+    - data/r1/reacher_trajectories
+    - reports/tables/r1_reacher_trajectory_datasets.csv: {cache: false}
+    - reports/tables/r1_reacher_trajectory_datasets.md: {cache: false}
+    - reports/tables/r1_reacher_trajectory_datasets_timing.csv: {cache: false}
+    - reports/tables/r1_reacher_trajectory_datasets_timing.md: {cache: false}
+    - reports/figures/r1_reacher_trajectory_datasets.png: {cache: false}
+    - reports/metrics/r1_60_reacher_trajectories.json: {cache: false}
+    - reports/metrics/r1_60_reacher_trajectories_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r1_60_reacher_trajectories_headline.json: {cache: false}
+  r1_65_reacher_models:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r1/65_reacher_models.ipynb
+    deps:
+    - notebooks/r1/65_reacher_models.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/analysis/__init__.py
+    - src/reprolib/analysis/prediction_metrics.py
+    - src/reprolib/common/__init__.py
+    - src/reprolib/common/torch_training.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/arm_dynamics.py
+    - src/reprolib/envs/assets/reacher3d.urdf
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/cartpole.py
+    - src/reprolib/envs/reacher.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r1_cartpole_models.py
+    - src/reprolib/experiments/r1_cartpole_trajectories.py
+    - src/reprolib/experiments/r1_reacher_models.py
+    - src/reprolib/experiments/r1_reacher_trajectories.py
+    - src/reprolib/models/__init__.py
+    - src/reprolib/models/normalize.py
+    - src/reprolib/models/one_step.py
+    - src/reprolib/models/trajectory.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/r1.py
+    - src/reprolib/policies/__init__.py
+    - src/reprolib/policies/cmaes.py
+    - src/reprolib/policies/lqr.py
+    - src/reprolib/policies/nn.py
+    - src/reprolib/policies/pid.py
+    - src/reprolib/policies/reacher_trajectories.py
+    - src/reprolib/policies/trajectories.py
+    - src/reprolib/pipeline/run_notebook.py
+    - data/r1/reacher_trajectories
+    params:
+    - r1_65_reacher_models
+    outs:
+    - reports/tables/r1_table4_model_comparison_reacher.csv: {cache: false}
+    - reports/tables/r1_table4_model_comparison_reacher.md: {cache: false}
+    - reports/tables/r1_table5_depth_reacher.csv: {cache: false}
+    - reports/tables/r1_table5_depth_reacher.md: {cache: false}
+    - reports/tables/r1_table6_no_policy_reacher.csv: {cache: false}
+    - reports/tables/r1_table6_no_policy_reacher.md: {cache: false}
+    - reports/tables/r1_reacher_distance_from_origin.csv: {cache: false}
+    - reports/tables/r1_reacher_distance_from_origin.md: {cache: false}
+    - reports/figures/r1_fig12_model_comparison_reacher.png: {cache: false}
+    - reports/figures/r1_fig13_depth_test_reacher.png: {cache: false}
+    - reports/figures/r1_fig14_depth_train_reacher.png: {cache: false}
+    - reports/figures/r1_fig15_no_policy_reacher.png: {cache: false}
+    - reports/metrics/r1_65_reacher_models.json: {cache: false}
+    - reports/metrics/r1_65_reacher_models_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r1_65_reacher_models_headline.json: {cache: false}
   r2_10_lane_dataset:
     cmd: python -m reprolib.pipeline.run_notebook notebooks/r2/10_lane_dataset.ipynb
     deps:
@@ -1142,6 +1246,23 @@ stages:
     - reports/metrics/r1_50_cartpole_ablation.json
     - reports/metrics/r1_50_cartpole_ablation_headline.json
     - reports/metrics/r1_50_cartpole_ablation_timing.json
+    - reports/tables/r1_reacher_trajectory_datasets.csv
+    - reports/tables/r1_reacher_trajectory_datasets_timing.csv
+    - reports/figures/r1_reacher_trajectory_datasets.png
+    - reports/metrics/r1_60_reacher_trajectories.json
+    - reports/metrics/r1_60_reacher_trajectories_headline.json
+    - reports/metrics/r1_60_reacher_trajectories_timing.json
+    - reports/tables/r1_table4_model_comparison_reacher.csv
+    - reports/tables/r1_table5_depth_reacher.csv
+    - reports/tables/r1_table6_no_policy_reacher.csv
+    - reports/tables/r1_reacher_distance_from_origin.csv
+    - reports/figures/r1_fig12_model_comparison_reacher.png
+    - reports/figures/r1_fig13_depth_test_reacher.png
+    - reports/figures/r1_fig14_depth_train_reacher.png
+    - reports/figures/r1_fig15_no_policy_reacher.png
+    - reports/metrics/r1_65_reacher_models.json
+    - reports/metrics/r1_65_reacher_models_headline.json
+    - reports/metrics/r1_65_reacher_models_timing.json
     - reports/tables/r2_dataset_scenarios.csv
     - reports/tables/r2_table2_1_position_range.csv
     - reports/tables/r2_table2_2_velocity_range.csv

@@ -37,6 +37,17 @@ r1_50_cartpole_ablation:
   n_boot: 1000
   n_workers: 1
 
+r1_60_reacher_trajectories:
+  n_train: 3
+  n_test: 3
+  max_iter: 4
+
+r1_65_reacher_models:
+  n_seeds: 1
+  trajectory_epochs: 3
+  one_step_epochs: 3
+  n_boot: 2000
+
 r2_10_lane_dataset:
   n_scenarios: 3
   n_steps: 200

@@ -63,6 +63,23 @@ r1_50_cartpole_ablation:
   n_boot: 10000
   n_workers: 2
 
+r1_60_reacher_trajectories:
+  seed: 0
+  n_train: 100             # R1 5.2.1
+  n_test: 100
+  popsize: 32              # the cartpole stage's CMA-ES budget (32 x 100 = 3200 rollouts per policy, a cap)
+  max_iter: 100
+  chunk_size: 50
+  n_workers: 2
+  extra_classes: true      # declared extra rows: pid_cos_q (the lineage's quirk), nn5_d1 (five outputs)
+
+r1_65_reacher_models:
+  seed: 0
+  n_seeds: 3
+  trajectory_epochs: 30    # the cartpole stage's (r1/30)
+  one_step_epochs: 60
+  n_boot: 10000
+
 r2_10_lane_dataset:
   seed: 0
   n_scenarios: 16  # ~22 s each at real-time factor ~5.5: ~6 min on 2 shared cores (paper: one 3712-step run)

@@ -73,17 +73,7 @@ def run_study(params: CartpoleModelsParams, root: Path | str) -> dict:
     all_pairs = TrajectoryConfig(epochs=params.trajectory_epochs, all_pairs=True)
     curves.update(train_and_evaluate(data, scalers, ("lqr", NN_TABLE1), seeds, all_pairs, "trajectory_all_pairs"))
 
-    train, test = data[NN_TABLE1]["train"], data[NN_TABLE1]["test"]
-    for seed in tqdm(seeds, desc="one-step models"):
-        model = train_one_step(train, OneStepConfig(epochs=params.one_step_epochs), seed)
-        for split, ds in (("train", train), ("test", test)):
-            with np.errstate(all="ignore"):
-                open_loop = rollout_open_loop(model, ds["initial_states"], ds["actions"])
-                closed_loop, _ = rollout_closed_loop(model, ds["initial_states"], dataset_policy(ds), HORIZON)
-            curves.setdefault(("one_step_open_loop", NN_TABLE1, split), []).append(
-                evaluation(open_loop, ds["states"], scalers[NN_TABLE1]))
-            curves.setdefault(("one_step_closed_loop", NN_TABLE1, split), []).append(
-                evaluation(closed_loop, ds["states"], scalers[NN_TABLE1]))
+    curves.update(one_step_study(data, scalers, NN_TABLE1, seeds, params.one_step_epochs, dataset_policy))
 
     ensemble = ensemble_study(data[NN_TABLE1], scalers[NN_TABLE1], traj_config, params)
     return {"curves": curves, "baselines": baselines, "scalers": scalers, "data": data, "seeds": seeds,
@@ -104,6 +94,24 @@ def train_and_evaluate(data: dict, scalers: dict, names, seeds, config: Trajecto
         test = data[name]["test"]
         zeroed = predict(model, test["initial_states"], test["theta"], HORIZON, zero_theta=True)
         curves.setdefault((variant + "_zero_theta", name, "test"), []).append(evaluation(zeroed, test["states"], scalers[name]))
+    return curves
+
+
+def one_step_study(data: dict, scalers: dict, name: str, seeds, epochs: int, policy_of) -> dict:
+    """One-step models trained on class ``name``'s training set, one per seed, rolled out open loop on the
+    logged actions and closed loop with ``policy_of(dataset)`` in the loop, on both splits."""
+    curves: dict[tuple, list] = {}
+    train, test = data[name]["train"], data[name]["test"]
+    for seed in tqdm(seeds, desc="one-step models"):
+        model = train_one_step(train, OneStepConfig(epochs=epochs), seed)
+        for split, ds in (("train", train), ("test", test)):
+            with np.errstate(all="ignore"):
+                open_loop = rollout_open_loop(model, ds["initial_states"], ds["actions"])
+                closed_loop, _ = rollout_closed_loop(model, ds["initial_states"], policy_of(ds), HORIZON)
+            curves.setdefault(("one_step_open_loop", name, split), []).append(
+                evaluation(open_loop, ds["states"], scalers[name]))
+            curves.setdefault(("one_step_closed_loop", name, split), []).append(
+                evaluation(closed_loop, ds["states"], scalers[name]))
     return curves
 
 

@@ -141,6 +141,23 @@ _PRIMARY: tuple[Stage, ...] = (
         figures=("r1_ablation_lqr",),
     ),
     Stage(
+        "r1_60_reacher_trajectories",
+        notebook="notebooks/r1/60_reacher_trajectories.ipynb",
+        data=("data/r1/reacher_trajectories",),
+        tables=("r1_reacher_trajectory_datasets",),
+        timing_tables=("r1_reacher_trajectory_datasets_timing",),
+        figures=("r1_reacher_trajectory_datasets",),
+    ),
+    Stage(
+        "r1_65_reacher_models",
+        notebook="notebooks/r1/65_reacher_models.ipynb",
+        inputs=("data/r1/reacher_trajectories",),
+        tables=("r1_table4_model_comparison_reacher", "r1_table5_depth_reacher", "r1_table6_no_policy_reacher",
+                "r1_reacher_distance_from_origin"),
+        figures=("r1_fig12_model_comparison_reacher", "r1_fig13_depth_test_reacher", "r1_fig14_depth_train_reacher",
+                 "r1_fig15_no_policy_reacher"),
+    ),
+    Stage(
         "r2_10_lane_dataset",
         notebook="notebooks/r2/10_lane_dataset.ipynb",
         data=("data/r2/lane_runs", "data/r2/lane_preprocessing.npz"),

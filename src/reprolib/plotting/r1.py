@@ -64,7 +64,8 @@ def cartpole_states(axes, t_s, states, forces=None):
 
 
 CLASS_COLORS = {"lqr": "tab:red", "nn_d0": "tab:blue", "nn_d1": "tab:orange", "nn_d3": "tab:green",
-                "nn_d5": "tab:purple", "one_step": "tab:gray"}
+                "nn_d5": "tab:purple", "one_step": "tab:gray", "pid": "tab:red", "pid_cos_q": "tab:pink",
+                "nn5_d1": "tab:brown"}
 
 
 def class_color(name: str) -> str:
@@ -79,10 +80,11 @@ def time_axis(n_states: int, tau: float) -> np.ndarray:
 
 MSE_YLABEL = "MSE_t, min-max normalised states (eq. 21, no unit)"
 STEP_XLABEL = "time step t (steps of tau = 0.02 s; t = 250 is 5 s)"
+REACHER_STEP_XLABEL = "time step t (control steps of 0.04 s; t = 250 is 10 s)"
 
 
 def mse_curves(ax, entries, baselines=(), title: str = "", log: bool = True, band_label: str | None = None,
-               ylabel: bool = True, legend: dict | None = None):
+               ylabel: bool = True, legend: dict | None = None, xlabel: str = STEP_XLABEL):
     """Per-step MSE curves with their bands and all-zeros baselines (R1 Figures 8-11).
 
     ``entries``: ``(label, mse_t, (low, high) or None, color, linestyle)``; ``baselines``:
@@ -100,7 +102,7 @@ def mse_curves(ax, entries, baselines=(), title: str = "", log: bool = True, ban
         ax.plot(np.arange(1, len(base_t) + 1), base_t, color=color, lw=0.9, alpha=0.8, label=label)
     if log:
         ax.set_yscale("log")
-    ax.set_xlabel(STEP_XLABEL)
+    ax.set_xlabel(xlabel)
     if ylabel:
         ax.set_ylabel(MSE_YLABEL)
     ax.set_title(title)
@@ -113,7 +115,8 @@ def mse_curves(ax, entries, baselines=(), title: str = "", log: bool = True, ban
     return ax
 
 
-def mse_small_multiples(axes, panels, band_label: str | None = None, legend: dict | None = None):
+def mse_small_multiples(axes, panels, band_label: str | None = None, legend: dict | None = None,
+                        xlabel: str = STEP_XLABEL):
     """One :func:`mse_curves` panel per model on a shared log y axis (R1 Figure 11): ``panels`` is a list
     of ``(title, entries, baselines)``; the y label sits on the first panel only, each panel has its own
     one-column legend (``legend``: more ``ax.legend`` keywords). ``axes`` come from ``plt.subplots(..., sharey=True)``."""
@@ -121,5 +124,40 @@ def mse_small_multiples(axes, panels, band_label: str | None = None, legend: dic
     if len(axes) != len(panels):
         raise ValueError(f"{len(panels)} panels for {len(axes)} axes")
     for k, (ax, (title, entries, baselines)) in enumerate(zip(axes, panels)):
-        mse_curves(ax, entries, baselines, title, band_label=band_label, ylabel=k == 0, legend={"ncol": 1, **(legend or {})})
+        mse_curves(ax, entries, baselines, title, band_label=band_label, ylabel=k == 0, legend={"ncol": 1, **(legend or {})},
+                   xlabel=xlabel)
     return axes
+
+
+REACHER_DT = 0.04   # s per reacher control step
+
+
+def reacher_distance_curves(ax, datasets: dict, split: str = "train"):
+    """Median distance fingertip-goal (m) over the trajectories of each class against time, with the
+    band between the 17th and 83rd percentiles over trajectories (the 66 % band of R1's figures)."""
+    for name, splits in datasets.items():
+        distance = np.linalg.norm(splits[split]["states"][:, :, -3:], axis=-1)
+        t = time_axis(distance.shape[1], REACHER_DT)
+        lo, mid, hi = np.percentile(distance, [17, 50, 83], axis=0)
+        color = class_color(name)
+        ax.plot(t, mid, color=color, label=name)
+        ax.fill_between(t, lo, hi, color=color, alpha=0.15, lw=0)
+    ax.set(xlabel="time (s)", ylabel="distance fingertip - goal (m)")
+    ax.legend(fontsize=8)
+    return ax
+
+
+def reacher_joint_speeds(ax, datasets: dict, split: str = "train"):
+    """Median |q_dot| (rad/s, log scale) per joint at the end of the stored horizon, one group of bars
+    per class: shows which joints have come to rest."""
+    names = list(datasets)
+    width = 0.8 / len(names)
+    for k, name in enumerate(names):
+        speed = np.median(np.abs(datasets[name][split]["states"][:, -1, 13:18]), axis=0)
+        ax.bar(np.arange(5) + k * width, np.maximum(speed, 1e-12), width, color=class_color(name), label=name)
+    ax.set_yscale("log")
+    ax.set_xticks(np.arange(5) + 0.4 - width / 2,
+                  ["shoulder pan", "shoulder lift", "upper-arm roll", "elbow flex", "forearm roll"], fontsize=8)
+    ax.set(ylabel="median |q_dot| at t = 10 s (rad/s)")
+    ax.legend(fontsize=8)
+    return ax

@@ -61,7 +61,7 @@ from ..pipeline.npz import check_schema, write_npz
 from .cmaes import LockstepRun, check_seeds, run_lockstep
 from .nn import DEPTHS, make_policy, n_params
 from .pid import N_PARAMS as PID_PARAMS, PDPolicy, sample_pid_params
-from .trajectories import check_dataset_keys, read_with_scalars, run_seeds
+from .trajectories import check_dataset_keys, read_with_scalars, run_chunks, run_seeds
 
 POLICIES = ("pid", "pid_cos_q", "nn", "nn5")
 NN_ARCH = {"nn": dict(n_inputs=OBS_DIM, width=5, n_outputs=1, activation="relu"),
@@ -215,12 +215,18 @@ def search_nn_policies(policy: str, depth: int, seeds, popsize: int = DEFAULT_PO
     return np.stack([r.theta for r in runs]), np.stack([r.start for r in runs]), np.array([r.cost for r in runs])
 
 
-def draw_policies(policy: str, depth: int, n: int, seed: int, chunk_size: int = 50, progress: bool = True,
-                  **search) -> tuple[np.ndarray, np.ndarray]:
+def _search_chunk(policy_depth: tuple, seeds: list, search: dict):
+    theta, starts, _ = search_nn_policies(*policy_depth, seeds, **search)
+    return theta, starts
+
+
+def draw_policies(policy: str, depth: int, n: int, seed: int, chunk_size: int = 50, n_workers: int = 1,
+                  progress: bool = True, **search) -> tuple[np.ndarray, np.ndarray]:
     """``theta (n, P)`` and ``starts (n, 13)`` of ``n`` draws; draw k uses ``run_seeds(seed, n)[k]``.
 
     PID: the start, then the 15 parameters, from the draw's seed. NN: one CMA-ES run per draw
-    (:func:`search_nn_policies`, ``search`` its settings), ``chunk_size`` runs in lockstep at a time.
+    (:func:`search_nn_policies`, ``search`` its settings), ``chunk_size`` runs in lockstep per chunk,
+    chunks spread over ``n_workers`` processes (the result does not depend on either).
     """
     _check_policy(policy, depth)
     seeds = run_seeds(seed, n)
@@ -231,19 +237,18 @@ def draw_policies(policy: str, depth: int, n: int, seed: int, chunk_size: int = 
         starts = np.array([sample_starts(r, 1)[0] for r in rngs]).reshape(n, START_DIM)
         theta = np.array([sample_pid_params(r, 1)[0] for r in rngs]).reshape(n, PID_PARAMS)
         return theta, starts
-    parts = []
-    with tqdm(total=n, desc=f"CMA-ES {policy} depth {depth}", disable=not progress) as bar:
-        for i in range(0, n, chunk_size):
-            theta, starts, _ = search_nn_policies(policy, depth, seeds[i:i + chunk_size], **search)
-            parts.append((theta, starts))
-            bar.update(len(theta))
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ValueError(f"chunk_size must be an int >= 1, got {chunk_size!r}")
+    chunks = [((policy, depth), seeds[i:i + chunk_size], search) for i in range(0, n, chunk_size)]
+    parts = run_chunks(_search_chunk, chunks, n_workers, f"CMA-ES {policy} depth {depth}", progress)
     if not parts:
         return np.empty((0, policy_n_params(policy, depth))), np.empty((0, START_DIM))
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
 def generate_dataset(policy: str, depth: int, n: int, seed: int, horizon: int = HORIZON, max_rounds: int = 10,
-                     params: ReacherParams = ReacherParams(), progress: bool = True, **search) -> tuple[dict, dict]:
+                     params: ReacherParams = ReacherParams(), n_workers: int = 1, progress: bool = True,
+                     **search) -> tuple[dict, dict]:
     """``n`` stable trajectories (module docstring) and a record of the draws.
 
     Round r draws ``n`` (first round) or 1.5x the missing count from its own seed
@@ -263,8 +268,8 @@ def generate_dataset(policy: str, depth: int, n: int, seed: int, horizon: int = 
             break
         count = n if round_ == 0 else missing + missing // 2 + 1
         t0 = time.perf_counter()
-        theta, starts = draw_policies(policy, depth, count, run_seeds(seed, round_ + 1)[round_], progress=progress,
-                                      **search)
+        theta, starts = draw_policies(policy, depth, count, run_seeds(seed, round_ + 1)[round_], n_workers=n_workers,
+                                      progress=progress, **search)
         long = batched_rollout(policy, depth, theta, starts, STABILITY_STEPS, params)
         candidates = np.nonzero(is_settled(long.q_dot))[0]
         t1 = time.perf_counter()

@@ -92,7 +92,7 @@ def _read_chunk(path: Path) -> tuple:
     return tuple(chunk[k] for k in CHUNK_KEYS)
 
 
-def _run_chunks(fn, chunks, n_workers: int, desc: str, progress: bool):
+def run_chunks(fn, chunks, n_workers: int, desc: str, progress: bool):
     """``[fn(*args) for args in chunks]``, in ``n_workers`` processes (1: in-process), with a tqdm bar."""
     if isinstance(n_workers, bool) or not isinstance(n_workers, (int, np.integer)) or n_workers < 1:
         raise ValueError(f"n_workers must be an int >= 1, got {n_workers!r}")
@@ -136,7 +136,7 @@ def generate_nn_dataset(depth: int, n: int, seed: int, n_workers: int = 2, horiz
     files = [None if cache_dir is None else chunk_file(cache_dir, seed, k, args) for k, args in enumerate(chunks)]
     parts = [None if f is None or not f.exists() else _read_chunk(f) for f in files]
     todo = [k for k, part in enumerate(parts) if part is None]
-    done = _run_chunks(_nn_chunk, [chunks[k] + (files[k],) for k in todo], n_workers, f"CMA-ES depth {depth}", progress)
+    done = run_chunks(_nn_chunk, [chunks[k] + (files[k],) for k in todo], n_workers, f"CMA-ES depth {depth}", progress)
     for k, part in zip(todo, done):
         parts[k] = part
     P = n_params(depth)

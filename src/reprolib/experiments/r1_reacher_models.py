@@ -1,0 +1,152 @@
+"""R1 section 6.4 on the reacher: one-step versus trajectory-based models, the depth study and the
+"no-policy" test, Tables 4-6 (notebook ``r1/65_reacher_models``).
+
+Reads the datasets of ``r1/60_reacher_trajectories`` and runs the cartpole study's code on them
+(:mod:`reprolib.experiments.r1_cartpole_models`: the same model classes, scalers, eq. 21 on states
+min-max normalised to [0, 1] with each class's training set, 66th-percentile bands, zeros baseline,
+theta-zeroed test). For every class a trajectory-based model per seed; the one-step model is trained
+on the NN depth-1 training set (Table 4's "NN control", 146 parameters) and rolled out open loop on
+the logged test actions and closed loop with the test policies in the loop.
+
+Table convention as on the cartpole: ``mse`` is eq. 21 SUMMED over the 250 steps, ``mse_mean`` the
+mean over the steps (the protocol's reading for the tables' comparison, ``data/r1_protocol.csv``).
+
+R1 section 6.4.1 reads its all-zeros baselines (the eq. 21 error of predicting the environment's origin,
+the raw zero state, at every step) as saying that the PID trajectories "end further away from the
+environment origin"; measured here per class by that baseline at the last step (the squared distance of
+the final states from the origin in the normalised units of eq. 21, mean over the test trajectories) and
+summed over the steps.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import scipy.stats
+from pydantic import NonNegativeInt, PositiveInt
+
+from ..analysis.prediction_metrics import fit_minmax, zeros_baseline
+from ..models.trajectory import TrajectoryConfig
+from ..pipeline.params import notebook_params
+from ..policies import reacher_trajectories as rt
+from .r1_cartpole_models import one_step_study, summary, train_and_evaluate
+from .r1_reacher_trajectories import EXTRA_CLASSES, PRIMARY_CLASSES, DATA_DIR, class_spec, load_split
+
+NN_TABLE4 = "nn_d1"       # Table 4's "trajectory-based with NN control": 146 parameters
+DEPTHS = (0, 1, 3, 5)
+
+
+@notebook_params
+class ReacherModelsParams:
+    seed: NonNegativeInt = 0            # base seed; model seeds are seed, seed + 1, ...
+    n_seeds: PositiveInt = 1            # trained models per configuration (paper scale: 3)
+    trajectory_epochs: PositiveInt = 3  # epochs of the trajectory-based model (the cartpole stage's value at paper scale)
+    one_step_epochs: PositiveInt = 3    # epochs of the one-step model
+    n_boot: PositiveInt = 2000          # bootstrap resamples of the CI over seeds
+    output_root: str = "scratch"        # where r1/60 wrote its data; "." in the DVC stage
+
+
+def available_classes(root: Path | str) -> tuple[str, ...]:
+    """The primary classes, and the declared extra ones r1/60 wrote (it may skip them)."""
+    extra = tuple(n for n in EXTRA_CLASSES if (Path(root) / DATA_DIR / f"{n}_train.npz").exists())
+    return PRIMARY_CLASSES + extra
+
+
+def nn_closed_loop_policy(ds: dict):
+    """The test NN policies as ``states (n, 21) -> actions (n, 5)`` for the one-step model's closed loop
+    (one output broadcast to the five torques, clipped as the env clips)."""
+    policy, depth = ds["policy"], int(ds["depth"])
+    if not policy.startswith("nn"):
+        raise ValueError(f"closed loop needs an NN class (the PD reads q, which the model does not predict), got {policy!r}")
+    act = rt.batch_policy(policy, depth, ds["theta"])
+    return lambda s: np.clip(np.broadcast_to(np.asarray(act(s, None)).reshape(len(s), -1), (len(s), 5)), -1.0, 1.0)
+
+
+def run_study(params: ReacherModelsParams, root: Path | str) -> dict:
+    """Train and evaluate every model; ``curves[(model, class, eval_set)] -> list per seed``."""
+    names = available_classes(root)
+    seeds = [params.seed + k for k in range(params.n_seeds)]
+    data = {name: {split: load_split(root, name, split) for split in ("train", "test")} for name in names}
+    scalers = {name: fit_minmax(data[name]["train"]["states"]) for name in names}
+    baselines = {(name, split): zeros_baseline(data[name][split]["states"], scalers[name])
+                 for name in names for split in ("train", "test")}
+    curves = train_and_evaluate(data, scalers, names, seeds, TrajectoryConfig(epochs=params.trajectory_epochs))
+    curves.update(one_step_study(data, scalers, NN_TABLE4, seeds, params.one_step_epochs, nn_closed_loop_policy))
+    return {"curves": curves, "baselines": baselines, "scalers": scalers, "data": data, "seeds": seeds, "names": names}
+
+
+def _label(name: str) -> str:
+    policy, depth = class_spec(name)
+    return {"pid": "PID", "pid_cos_q": "PID fed cos q (lineage quirk)"}.get(policy) or \
+        f"NN {depth} hidden layer{'s' if depth != 1 else ''}{' (5 outputs)' if policy == 'nn5' else ''}"
+
+
+def tables(study: dict, params: ReacherModelsParams) -> dict[str, pd.DataFrame]:
+    """Tables 4-6 (the paper files' key columns first) plus the declared extra rows."""
+    c = study["curves"]
+
+    def s(key):
+        return summary(c[key], params.n_boot, params.seed)
+
+    n_params = {n: rt.policy_n_params(*class_spec(n)) for n in study["names"]}
+    t4 = [
+        {"type": "One-step", "n_params": "", "eval_set": "test", "rollout": "open loop (logged actions)",
+         **s(("one_step_open_loop", NN_TABLE4, "test"))},
+        {"type": "Trajectory-based with NN control", "n_params": n_params[NN_TABLE4], "eval_set": "test", "rollout": "",
+         **s(("trajectory", NN_TABLE4, "test"))},
+        {"type": "PID", "n_params": 15, "eval_set": "test", "rollout": "", **s(("trajectory", "pid", "test"))},
+        {"type": "One-step (closed loop)", "n_params": "", "eval_set": "test", "rollout": "closed loop (test policies)",
+         **s(("one_step_closed_loop", NN_TABLE4, "test"))},
+    ]
+    t4 += [{"type": f"Trajectory-based, {_label(n)} (declared extra row)", "n_params": n_params[n], "eval_set": "test",
+            "rollout": "", **s(("trajectory", n, "test"))} for n in study["names"] if n in EXTRA_CLASSES]
+    t5 = pd.DataFrame([
+        {"depth": d, "n_params": n_params[f"nn_d{d}"], "eval_set": split, **s(("trajectory", f"nn_d{d}", split))}
+        for split in ("test", "train") for d in DEPTHS
+    ])
+    t6 = pd.DataFrame([
+        {"policy": _label(name), "no_policy": zero, "n_params": n_params[name],
+         **s(("trajectory_zero_theta" if zero else "trajectory", name, "test"))}
+        for name in ("pid", "nn_d0", "nn_d5") for zero in (False, True)
+    ])
+    origin = pd.DataFrame([
+        {"dataset": name, "split": split, "zeros_baseline_final_step": float(study["baselines"][(name, split)][-1]),
+         "zeros_baseline_mse": float(study["baselines"][(name, split)].sum()),
+         "mean_raw_state_norm": float(np.linalg.norm(study["data"][name][split]["states"], axis=-1).mean())}
+        for name in study["names"] for split in ("test", "train")
+    ])
+    return {"r1_table4_model_comparison_reacher": pd.DataFrame(t4), "r1_table5_depth_reacher": t5,
+            "r1_table6_no_policy_reacher": t6, "r1_reacher_distance_from_origin": origin}
+
+
+def metrics(study: dict, tabs: dict) -> dict:
+    """Headline numbers for the claims (names used by data/claims/registry.csv)."""
+    t4 = tabs["r1_table4_model_comparison_reacher"].set_index("type")
+    t5 = tabs["r1_table5_depth_reacher"].set_index(["depth", "eval_set"])
+    t6 = tabs["r1_table6_no_policy_reacher"].set_index(["policy", "no_policy"])
+    m = {
+        "mse_test_one_step_reacher": t4.loc["One-step", "mse"],
+        "mse_test_one_step_closed_loop_reacher": t4.loc["One-step (closed loop)", "mse"],
+        "mse_test_traj_nn_d1_reacher": t4.loc["Trajectory-based with NN control", "mse"],
+        "mse_test_traj_pid_reacher": t4.loc["PID", "mse"],
+    }
+    m["mse_test_pid_over_nn_reacher"] = m["mse_test_traj_pid_reacher"] / m["mse_test_traj_nn_d1_reacher"]
+    m["mse_test_one_step_over_best_traj_reacher"] = m["mse_test_one_step_reacher"] / min(
+        m["mse_test_traj_pid_reacher"], m["mse_test_traj_nn_d1_reacher"])
+    for d in DEPTHS:
+        m[f"mse_test_traj_nn_d{d}_reacher"] = t5.loc[(d, "test"), "mse"]
+        m[f"mse_train_traj_nn_d{d}_reacher"] = t5.loc[(d, "train"), "mse"]
+    tests = [m[f"mse_test_traj_nn_d{d}_reacher"] for d in DEPTHS]
+    trains = [m[f"mse_train_traj_nn_d{d}_reacher"] for d in DEPTHS]
+    m["mse_test_depth_spearman_reacher"] = float(scipy.stats.spearmanr(DEPTHS, tests).statistic)
+    m["mse_train_depth_spearman_reacher"] = float(scipy.stats.spearmanr(DEPTHS, trains).statistic)
+    m["min_test_over_train_reacher"] = min(a / b for a, b in zip(tests, trains))
+    for label, key in (("PID", "pid"), ("NN 0 hidden layers", "nn_d0"), ("NN 5 hidden layers", "nn_d5")):
+        m[f"zero_theta_ratio_{key}_reacher"] = t6.loc[(label, True), "mse"] / t6.loc[(label, False), "mse"]
+    m["mse_test_pid_zeroed_reacher"] = t6.loc[("PID", True), "mse"]
+    b = study["baselines"]
+    m["origin_distance_end_pid_over_nn_d1_reacher"] = float(b[("pid", "test")][-1] / b[(NN_TABLE4, "test")][-1])
+    m["zeros_baseline_pid_over_nn_d1_reacher"] = (float(study["baselines"][("pid", "test")].sum())
+                                                  / float(study["baselines"][(NN_TABLE4, "test")].sum()))
+    return {k: float(v) for k, v in m.items()}
