@@ -99,3 +99,25 @@ def test_bad_arguments_are_named():
         search_policy(0, 0, objective="return")
     with pytest.raises(ValueError, match="unknown depth 4"):
         search_policy(4, 0, **TINY)
+
+
+def test_anchor_class_is_relu_with_a_clipped_10n_force():
+    from reprolib.policies.nn import cartpole_policy, forward
+    rng = np.random.default_rng(3)
+    theta, s = rng.normal(scale=3, size=(6, n_params(1))), rng.normal(size=(6, 4))
+    raw = forward(theta, s, 1, activation="relu")
+    np.testing.assert_allclose(cartpole_policy(theta, 1, "nn_anchor")(s), 10 * np.clip(raw, -1, 1))
+    np.testing.assert_array_equal(cartpole_policy(theta, 1)(s), forward(theta, s, 1))
+    with pytest.raises(ValueError, match="unknown NN policy class 'nn_relu'; allowed: nn, nn_anchor"):
+        cartpole_policy(theta, 1, "nn_relu")
+
+
+def test_anchor_search_is_full_cmaes_capped_at_maxfevals():
+    from reprolib.policies.cmaes import search_policies
+    results = search_policies(0, [5, 6], objective="lqr_cost", policy="nn_anchor", horizon=40,
+                              cma_options={"maxfevals": 60})
+    popsize = 4 + int(3 * np.log(n_params(0)))           # pycma's default population
+    for r in results:
+        assert r.evaluations <= 60 + popsize and r.evaluations % popsize == 0
+    again = search_policies(0, [6], objective="lqr_cost", policy="nn_anchor", horizon=40, cma_options={"maxfevals": 60})
+    np.testing.assert_array_equal(results[1].theta, again[0].theta)

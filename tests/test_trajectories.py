@@ -141,7 +141,7 @@ def test_load_rejects_off_schema_files(tmp_path, nn_ds):
     with pytest.raises(ValueError, match="cost has dtype float32, expected float64"):
         load_dataset(dtype)
     policy = _write_raw(tmp_path / "policy.npz", nn_ds, policy="pid")
-    with pytest.raises(ValueError, match="policy 'pid' not one of nn, lqr"):
+    with pytest.raises(ValueError, match="policy 'pid' not one of nn, nn_anchor, lqr"):
         load_dataset(policy)
     with pytest.raises(ValueError, match=r"must end in \.npz"):
         save_dataset(tmp_path / "d.npy", nn_ds)
@@ -187,3 +187,15 @@ def test_generate_counts_stable_runs_among_all_draws():
     assert draws.stable == recount >= len(ds["theta"]) == 30
     row = experiment.dataset_row("lqr", "train", ds, draws)
     assert row["share_stable_drawn"] == pytest.approx(draws.stable / draws.drawn)
+
+
+def test_anchor_nn_dataset_replays_with_its_own_policy_class():
+    from reprolib.envs.cartpole import rollout
+    from reprolib.policies.trajectories import dataset_policy, generate_nn_dataset, validate_dataset
+    ds = generate_nn_dataset(0, 2, seed=4, n_workers=1, horizon=30, progress=False, objective="lqr_cost",
+                             policy="nn_anchor", cma_options={"maxfevals": 40})
+    assert ds["policy"] == "nn_anchor"
+    validate_dataset(ds)
+    states, forces = rollout(ds["initial_states"], dataset_policy(ds), 30)
+    np.testing.assert_array_equal(states, ds["states"])
+    assert np.abs(forces).max() <= 10.0

@@ -47,7 +47,7 @@ import scipy.linalg
 
 from ..envs.cartpole import (Q_LQR, R_LQR, CartPoleParams, failed, linearize, lqr_cost, rollout,
                              sample_initial_states)
-from .nn import layer_sizes, make_policy, n_params
+from .nn import CARTPOLE_NN_CLASSES, cartpole_policy, layer_sizes, n_params
 
 OBJECTIVES = ("lqr_cost_to_go", "lqr_cost", "survival")
 DEFAULT_OBJECTIVE = "lqr_cost_to_go"
@@ -117,12 +117,12 @@ def trajectory_cost(states, forces, objective: str = DEFAULT_OBJECTIVE,
 
 
 def population_cost(population, s0, depth: int, objective: str = DEFAULT_OBJECTIVE, horizon: int = 250,
-                    params: CartPoleParams = CartPoleParams()) -> np.ndarray:
+                    params: CartPoleParams = CartPoleParams(), policy: str = "nn") -> np.ndarray:
     """``J (N,)`` of a population ``(N, P)`` from start(s) ``s0`` ``(4,)`` or ``(N, 4)``: one batched rollout."""
     population = np.atleast_2d(np.asarray(population, dtype=float))
     starts = np.broadcast_to(np.asarray(s0, dtype=float), (population.shape[0], 4))
     with np.errstate(over="ignore", invalid="ignore"):
-        states, forces = rollout(starts, make_policy(population, depth), horizon, params)
+        states, forces = rollout(starts, cartpole_policy(population, depth, policy), horizon, params)
     return trajectory_cost(states, forces, objective, params)
 
 
@@ -216,14 +216,22 @@ def run_lockstep(runs: list[LockstepRun], population_cost) -> list[LockstepRun]:
 def search_policies(depth: int, seeds, objective: str = DEFAULT_OBJECTIVE, s0s=None, popsize: int | None = None,
                     max_iter: int = DEFAULT_MAX_ITER, sigma0: float | None = None, horizon: int = 250,
                     params: CartPoleParams = CartPoleParams(), s0_scale: float = S0_SCALE,
-                    cma_options: dict | None = None) -> list[SearchResult]:
+                    cma_options: dict | None = None, policy: str = "nn") -> list[SearchResult]:
     """Independent CMA-ES runs, one per seed (and per ``s0s[k]`` if given), stepped in lockstep so
     that each generation of all runs still active is one batched rollout.
 
     Result k equals ``search_policy(depth, seeds[k], s0=s0s[k], ...)``: runs share no randomness.
-    ``cma_options`` are extra pycma options (they override the defaults set here).
+    ``cma_options`` are extra pycma options (they override the defaults set here). ``policy``: the NN
+    class (:data:`~reprolib.policies.nn.CARTPOLE_NN_CLASSES`); ``"nn_anchor"`` also takes the anchor's
+    search (:data:`ANCHOR_SEARCH`: full covariance from sigma0 = 1, pycma's default population and
+    ``tolfun``, stopped at the ``maxfevals`` cap) unless the arguments set it otherwise; ``max_iter``
+    does not apply to it (its cap is ``maxfevals``, change it through ``cma_options``).
     """
     _check_objective(objective)
+    if policy not in CARTPOLE_NN_CLASSES:
+        raise ValueError(f"unknown NN policy class {policy!r}; allowed: {', '.join(CARTPOLE_NN_CLASSES)}")
+    if policy == "nn_anchor":
+        return _search_anchor(depth, seeds, objective, s0s, popsize, sigma0, horizon, params, s0_scale, cma_options)
     P = n_params(depth)
     popsize = DEFAULT_POPSIZE if popsize is None else popsize
     sigma0 = DEFAULT_SIGMA0[depth] if sigma0 is None else sigma0
@@ -245,14 +253,40 @@ def search_policies(depth: int, seeds, objective: str = DEFAULT_OBJECTIVE, s0s=N
     return [SearchResult(r.theta, r.cost, r.es.countiter, r.evals, r.start, depth, objective) for r in runs]
 
 
+#: The anchor code's search (natolambert/continuousprediction nn_policy.py @ 1861a6b4, cmaes_opt):
+#: ``cma.CMAEvolutionStrategy(P * [0], 1, {"tolfun": 1}).optimize`` -- full covariance, sigma0 = 1, pycma's
+#: default population (4 + 3 ln P), run to convergence. Uncapped that is about 1e6 iterations per search, so
+#: the search stops at ``maxfevals``, set to our searches' budget (32 x 100 = 3200 rollouts): a stated cap.
+ANCHOR_SEARCH = {"sigma0": 1.0, "tolfun": 1.0, "maxfevals": DEFAULT_POPSIZE * DEFAULT_MAX_ITER}
+
+
+def _search_anchor(depth, seeds, objective, s0s, popsize, sigma0, horizon, params, s0_scale, cma_options):
+    """:func:`search_policies` for ``policy="nn_anchor"`` (:data:`ANCHOR_SEARCH`); the same seeding."""
+    P = n_params(depth)
+    sigma0 = ANCHOR_SEARCH["sigma0"] if sigma0 is None else sigma0
+    seeds = check_seeds(seeds)
+    if s0s is not None and len(s0s) != len(seeds):
+        raise ValueError(f"s0s has {len(s0s)} states for {len(seeds)} seeds")
+    options = {"tolfun": ANCHOR_SEARCH["tolfun"], "maxfevals": ANCHOR_SEARCH["maxfevals"], "verbose": -9,
+               "verb_log": 0, "verb_disp": 0, **({} if popsize is None else {"popsize": popsize}), **(cma_options or {})}
+    runs = []
+    for k, seed in enumerate(seeds):
+        rng = np.random.default_rng(seed)
+        drawn = sample_initial_states(rng, 1, s0_scale)[0]
+        s0 = drawn if s0s is None else np.asarray(s0s[k], dtype=float).reshape(4)
+        runs.append(LockstepRun.start_from_zero(P, sigma0, options, rng, s0))
+    run_lockstep(runs, lambda pop, starts: population_cost(pop, starts, depth, objective, horizon, params, "nn_anchor"))
+    return [SearchResult(r.theta, r.cost, r.es.countiter, r.evals, r.start, depth, objective) for r in runs]
+
+
 
 def search_policy(depth: int, seed: int, objective: str = DEFAULT_OBJECTIVE, s0=None, popsize: int | None = None,
                   max_iter: int = DEFAULT_MAX_ITER, sigma0: float | None = None, horizon: int = 250,
                   params: CartPoleParams = CartPoleParams(), s0_scale: float = S0_SCALE,
-                  cma_options: dict | None = None) -> SearchResult:
+                  cma_options: dict | None = None, policy: str = "nn") -> SearchResult:
     """One CMA-ES run for a depth-``depth`` NN policy; see the module docstring.
 
     ``popsize`` None means DEFAULT_POPSIZE, ``sigma0`` None means DEFAULT_SIGMA0[depth].
     """
     return search_policies(depth, [seed], objective, None if s0 is None else [s0], popsize, max_iter,
-                           sigma0, horizon, params, s0_scale, cma_options)[0]
+                           sigma0, horizon, params, s0_scale, cma_options, policy)[0]

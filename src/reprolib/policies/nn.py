@@ -103,3 +103,19 @@ def forward(theta, states, depth: int, n_inputs: int = 4, width: int = 5, n_outp
     applied to state j); all N policies are evaluated at once, one einsum per layer.
     """
     return make_policy(theta, depth, n_inputs, width, n_outputs, activation)(states)
+
+
+#: The cartpole's NN policy classes: ``"nn"`` (ours: tanh units, the output is the force in N, unbounded) and
+#: ``"nn_anchor"`` (the anchor code's: ReLU units, force = 10 N x clip(output, -1, 1); issue 12's variant).
+CARTPOLE_NN_CLASSES = {"nn": ("tanh", None), "nn_anchor": ("relu", 10.0)}
+
+
+def cartpole_policy(theta, depth: int, policy: str = "nn"):
+    """``states (N, 4) -> forces (N,)`` (N) of a cartpole NN policy class (:data:`CARTPOLE_NN_CLASSES`)."""
+    if policy not in CARTPOLE_NN_CLASSES:
+        raise ValueError(f"unknown NN policy class {policy!r}; allowed: {', '.join(CARTPOLE_NN_CLASSES)}")
+    activation, force_limit = CARTPOLE_NN_CLASSES[policy]
+    net = make_policy(theta, depth, activation=activation)
+    if force_limit is None:
+        return net
+    return lambda states: force_limit * np.clip(net(states), -1.0, 1.0)

@@ -7,7 +7,7 @@ A dataset is a dict (one ``.npz`` file on disk) with, for ``n`` trajectories of 
 - ``initial_states (n, 4)``, ``states (n, T + 1, 4)`` (s_0..s_T), ``actions (n, T)`` (forces, N),
   all float64; ``cost (n,)`` float64: eq. 17 summed over the T steps with the failure penalty of
   :func:`reprolib.policies.cmaes.trajectory_cost` (``"lqr_cost"``), comparable across policies;
-- metadata ``policy`` ("nn" or "lqr"), ``depth`` (NN depth, -1 for LQR) and ``seed`` (the dataset seed).
+- metadata ``policy`` ("nn", "nn_anchor" -- the anchor code's NN class, :data:`~reprolib.policies.nn.CARTPOLE_NN_CLASSES` -- or "lqr"), ``depth`` (NN depth, -1 for LQR) and ``seed`` (the dataset seed).
 
 Each NN trajectory comes from its own CMA-ES run (:func:`reprolib.policies.cmaes.search_policies`)
 with its own seed and initial state; each LQR trajectory from its own perturbed gain
@@ -41,9 +41,9 @@ from ..envs.cartpole import CartPoleParams, failed, linearize, rollout, sample_i
 from ..pipeline.npz import check_schema, read_npz, write_npz
 from .cmaes import S0_SCALE, search_policies, trajectory_cost
 from .lqr import lqr_gain, sample_lqr_gains
-from .nn import DEPTHS, make_policy, n_params
+from .nn import CARTPOLE_NN_CLASSES, DEPTHS, cartpole_policy, n_params
 
-POLICIES = ("nn", "lqr")
+POLICIES = ("nn", "nn_anchor", "lqr")
 ABOUT = ("rest", "origin")
 ARRAY_KEYS = ("theta", "initial_states", "states", "actions", "cost")
 META_KEYS = ("policy", "depth", "seed")
@@ -71,7 +71,7 @@ def _nn_chunk(depth: int, seeds: list[int], horizon: int, params: CartPoleParams
     theta = np.stack([r.theta for r in results])
     s0 = np.stack([r.s0 for r in results])
     with np.errstate(over="ignore", invalid="ignore"):
-        states, actions = rollout(s0, make_policy(theta, depth), horizon, params)
+        states, actions = rollout(s0, cartpole_policy(theta, depth, cmaes_kwargs.get("policy", "nn")), horizon, params)
     if cache_file is not None:
         write_npz(cache_file, dict(zip(CHUNK_KEYS, (theta, s0, states, actions))))
     return theta, s0, states, actions
@@ -145,7 +145,7 @@ def generate_nn_dataset(depth: int, n: int, seed: int, n_workers: int = 2, horiz
         states, actions = np.empty((0, horizon + 1, 4)), np.empty((0, horizon))
     else:
         theta, s0, states, actions = (np.concatenate(a) for a in zip(*parts))
-    return _dataset(theta, s0, states, actions, "nn", depth, seed)
+    return _dataset(theta, s0, states, actions, cmaes_kwargs.get("policy", "nn"), depth, seed)
 
 
 def generate_lqr_dataset(n: int, seed: int, horizon: int = 250, params: CartPoleParams = CartPoleParams(),
@@ -177,8 +177,8 @@ def _dataset(theta, s0, states, actions, policy: str, depth: int, seed: int) -> 
 def dataset_policy(ds: dict):
     """The population policy ``states (n, 4) -> forces (n,)`` of a dataset (row k: policy k)."""
     theta = np.asarray(ds["theta"], dtype=float)
-    if ds["policy"] == "nn":
-        return make_policy(theta, int(ds["depth"]))
+    if ds["policy"] in CARTPOLE_NN_CLASSES:
+        return cartpole_policy(theta, int(ds["depth"]), ds["policy"])
     if ds["policy"] == "lqr":
         return lambda s: -np.einsum("ni,ni->n", s, theta)
     raise ValueError(f"unknown policy {ds['policy']!r}; allowed: {', '.join(POLICIES)}")
