@@ -202,3 +202,23 @@ def test_protocol_table_fills_every_placeholder(tmp_path):
     row = filled.set_index("choice").loc["LQR gain scheme"]
     assert "U(0.5, 1.5)" in row.ours and row.decision.startswith("anchor")
     assert {"choice", "r1_text", "r1_section", "anchor_code", "anchor_ref", "ours", "decision"} <= set(filled.columns)
+
+
+def test_nn_anchor_variant_measures_the_nn_names_and_carries_the_rest(root):
+    names = ablation.rule_names(load_registry(root / "data/claims/registry.csv"))
+    r1_30 = ablation.read_json(root / ablation.R1_30_METRICS)
+    params = ablation.CartpoleAblationParams(n_seeds=3)
+    # per depth d and seed k: test (d + 1) 1e-3 (k + 1), train half of it, no-policy twice the test, per step
+    results = {d: [{"mse_t": {"test": np.full(250, (d + 1) * 1e-3 * (k + 1)), "train": np.full(250, (d + 1) * 5e-4 * (k + 1)),
+                              "zero_raw": np.full(250, (d + 1) * 2e-3 * (k + 1))}} for k in range(3)]
+               for d in ablation.NN_ANCHOR_DEPTHS}
+    m = ablation.nn_anchor_metrics(results, r1_30, params)
+    assert names <= set(m)
+    assert m["mse_traj_nn_d5_test"] == pytest.approx(250 * 6e-3 * 2)
+    assert m["min_nn_test_over_train"] == pytest.approx(2.0) and m["zero_theta_ratio_nn_d0"] == pytest.approx(2.0)
+    assert m["mse_test_depth_spearman"] == pytest.approx(1.0)
+    assert m["mse_traj_lqr_test"] == r1_30["mse_traj_lqr_test"] and m["mse_traj_nn_d3_test"] == r1_30["mse_traj_nn_d3_test"]
+    assert set(ablation.NN_MEASURED) <= set(m)
+    search = ablation.nn_anchor_search(params)
+    assert search["policy"] == "nn_anchor" and search["objective"] == "lqr_cost"
+    assert search["cma_options"]["maxfevals"] == params.nn_anchor_maxfevals

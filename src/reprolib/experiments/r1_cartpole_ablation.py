@@ -38,11 +38,14 @@ file. The LQR names (:data:`MEASURED`) are measured here; the others (NN policie
 are r1/30's values, carried over unchanged (or, for the eq. 21 readings, rescaled by the same factor when
 they are MSEs): :func:`metric_sources` says which.
 
-Not in this stage: the anchor-style NN-policy datasets (ReLU, output clipped to +-1 x 10 N, plain eq. 17
-objective, full pycma from sigma0 = 1 with a ``maxfevals`` cap) for depths 0, 1 and 5 -- not run yet: costs at
-least 4-5 h on 2 cores with a cap of 1e5 evaluations per search (31 x r1/20's 3200 rollouts per search; r1/20's
-100 + 100 searches of each of these depths took 512 s at paper scale), about a month uncapped
-(:data:`NN_SEARCH_COST`).
+The NN side (:func:`build_nn_anchor_datasets`, :func:`nn_anchor_metrics`; variant ``nn_anchor``): new NN-policy
+datasets for depths 0, 1 and 5 with the anchor code's policy class and search (``policies.nn.cartpole_policy``
+``"nn_anchor"``: ReLU, force = 10 N x clip(output, -1, 1); ``policies.cmaes.ANCHOR_SEARCH``: full pycma from
+sigma0 = 1, its default population and ``tolfun`` 1, on the plain eq. 17 cost), capped at ``nn_anchor_maxfevals``
+rollouts per search (paper profile: 3200, our searches' budget; uncapped pycma runs about 1e6 iterations per
+search, :data:`NN_SEARCH_COST`), same sizes, seeds stream 2 and 100 s stability filter as r1/20; today's model
+recipe. Measured: the NN names of Tables 2-3 for these depths (:data:`NN_MEASURED`); the depth trend over the
+three depths; the rest carried over from r1/30.
 
 Cost at paper scale: about 25 min in one process, 15 min with ``n_workers=2`` (estimate in ``params.yaml``).
 """
@@ -113,9 +116,14 @@ ANCHOR_OTHER_RECIPES = {
 }
 ANCHOR_GAINS = {"stable": (1.0, 1.5), "chaotic": (0.0, 0.75)}   # cartpole_lqr.py's default and "chaotic" branches
 ANCHOR_RECIPE = {"epochs": 50, "batch_size": 32, "lr": 4e-4, "max_size": 50_000, "split": 0.8}
-NN_SEARCH_COST = ("not run yet: costs at least 4-5 h on 2 cores with a maxfevals cap of 1e5 per search (31 x r1/20's "
-                  "3200 rollouts per search; r1/20 spent 512 s on the 100 + 100 searches of each of depths 0, 1, 5 at "
-                  "paper scale), about a month uncapped (pycma to convergence, ~1e6 iterations per search)")
+NN_SEARCH_COST = ("variant nn_anchor: depths 0, 1, 5 with a maxfevals cap per search (paper profile 3200, our searches' "
+                  "budget; r1/20 spent 512 s on its 100 + 100 searches of each of these depths at that budget); "
+                  "uncapped pycma would run about 1e6 iterations per search, about a month here")
+NN_ANCHOR_DEPTHS = (0, 1, 5)
+NN_ANCHOR_STREAM = 2        # r1_cartpole_trajectories.class_seed stream (0: r1/20's datasets, 1: r1/40's)
+#: The NN names measured by the nn_anchor variant (the others are r1/30's, carried over).
+NN_MEASURED = tuple(f"mse_traj_nn_d{d}_{s}" for d in NN_ANCHOR_DEPTHS for s in ("test", "train")) + tuple(
+    f"zero_theta_ratio_nn_d{d}" for d in NN_ANCHOR_DEPTHS) + ("min_nn_test_over_train", "mse_test_depth_spearman")
 
 #: The names measured here for every variant (the LQR side of r1/30's metrics); all others are r1/30's.
 MEASURED = ("mse_traj_lqr_test", "mse_traj_lqr_train", "lqr_test_over_train", "zero_theta_ratio_lqr",
@@ -139,6 +147,7 @@ class CartpoleAblationParams:
     anchor_lr: PositiveFloat = 4e-4
     anchor_samples: PositiveInt = 40_000      # its max_size 50000 x split 0.8
     n_boot: PositiveInt = 1000          # bootstrap resamples of every CI over the model seeds
+    nn_anchor_maxfevals: PositiveInt = 800   # rollouts per anchor-style NN search (paper profile: 3200, our budget)
     n_workers: PositiveInt = 1          # processes training models in parallel (results do not depend on it)
     output_root: str = "scratch"        # where r1/20 and r1/30 wrote; "." in the DVC stage
 
@@ -296,6 +305,33 @@ def build_datasets(params: CartpoleAblationParams, root: Path | str, save=None) 
     return train_sets, test_sets, seconds
 
 
+def nn_anchor_search(params: CartpoleAblationParams) -> dict:
+    """The anchor-style searches' settings (``generate``'s ``search``): class, plain eq. 17 cost, the cap."""
+    return {"policy": "nn_anchor", "objective": "lqr_cost", "cma_options": {"maxfevals": params.nn_anchor_maxfevals}}
+
+
+def build_nn_anchor_datasets(params: CartpoleAblationParams, root: Path | str, save=None) -> tuple[dict, dict]:
+    """The nn_anchor variant's datasets ``{depth: {split: ds}}`` (module docstring) and a record: generation
+    seconds (keys ``nn_anchor_d<depth>``) and the stable share of the draws (``share_stable_drawn_d<depth>_<split>``,
+    100 s re-roll as r1/20); ``save(relative_path, ds)`` stores each under ``data/r1/ablation/``."""
+    today = {split: load_split(root, "lqr", split) for split in ("train", "test")}
+    base = r1_20_params(root, today)
+    sets, seconds = {}, {}
+    for depth in NN_ANCHOR_DEPTHS:
+        start = time.perf_counter()
+        sets[depth] = {}
+        for split in ("train", "test"):
+            ds, _, draws = generate(base, f"nn_d{depth}", split, NN_ANCHOR_STREAM, max_rounds=MAX_ROUNDS,
+                                    search=nn_anchor_search(params))
+            sets[depth][split] = ds
+            seconds[f"share_stable_drawn_d{depth}_{split}"] = draws.stable / draws.drawn
+        seconds[f"nn_anchor_d{depth}"] = time.perf_counter() - start
+        if save is not None:
+            for split, ds in sets[depth].items():
+                save(f"{DATA_DIR}/nn_anchor_d{depth}_{split}.npz", ds)
+    return sets, seconds
+
+
 def today_reproduced(root: Path | str) -> bool:
     """Whether :func:`generate` with r1/20's recorded parameters rebuilds r1/20's LQR datasets exactly (so the
     gain variants, drawn with the same seeds, differ from today's in the gain range only)."""
@@ -347,23 +383,41 @@ def run_models(params: CartpoleAblationParams, train_sets: dict, test_sets: dict
         e = evals.setdefault(v.model_key, {"train": (train_sets[v.train], None)})
         e[test] = (test_sets[v.test], None)
         e[zero] = (test_sets[v.test], v.zero_in)
-    jobs = [(key, seed) for key in evals for seed in seeds]
     args = {(key, seed): (train_sets[key[0]], configs[key[1]], seed, evals[key], fit_minmax(train_sets[key[0]]["states"]))
-            for key, seed in jobs}
+            for key in evals for seed in seeds}
+    results = fit_all(args, params.n_workers, "ablation models", progress)
+    return {key: [results[(key, seed)] for seed in seeds] for key in evals}
+
+
+def fit_all(args: dict, n_workers: int, desc: str, progress: bool = True) -> dict:
+    """``{job: fit_and_evaluate(*args[job])}``, in ``n_workers`` processes (1: in-process), with a tqdm bar."""
     results = {}
-    with tqdm(total=len(jobs), desc="ablation models", disable=not progress) as bar:
-        if params.n_workers == 1:
-            for job in jobs:
-                results[job] = fit_and_evaluate(*args[job])
+    with tqdm(total=len(args), desc=desc, disable=not progress) as bar:
+        if n_workers == 1:
+            for job, a in args.items():
+                results[job] = fit_and_evaluate(*a)
                 bar.update()
         else:
             context = multiprocessing.get_context("spawn")
-            with concurrent.futures.ProcessPoolExecutor(params.n_workers, mp_context=context) as pool:
-                futures = {pool.submit(fit_and_evaluate, *args[job]): job for job in jobs}
+            with concurrent.futures.ProcessPoolExecutor(n_workers, mp_context=context) as pool:
+                futures = {pool.submit(fit_and_evaluate, *a): job for job, a in args.items()}
                 for future in concurrent.futures.as_completed(futures):
                     results[futures[future]] = future.result()
                     bar.update()
-    return {key: [results[(key, seed)] for seed in seeds] for key in evals}
+    return results
+
+
+def run_nn_anchor_models(params: CartpoleAblationParams, sets: dict, progress: bool = True) -> dict:
+    """Today's recipe on each nn_anchor training set, one model per seed, evaluated on the test set, the
+    training set and the no-policy test set (raw theta = 0): ``{depth: [result per seed]}``."""
+    config = recipes(params)["today"]
+    seeds = [params.seed + k for k in range(params.n_seeds)]
+    args = {(d, seed): (sets[d]["train"], config, seed, {"test": (sets[d]["test"], None), "train": (sets[d]["train"], None),
+                                                       "zero_raw": (sets[d]["test"], "raw")},
+                        fit_minmax(sets[d]["train"]["states"]))
+            for d in sets for seed in seeds}
+    results = fit_all(args, params.n_workers, "anchor-style NN models", progress)
+    return {d: [results[(d, seed)] for seed in seeds] for d in sets}
 
 
 # --------------------------------------------------------------------------------------------- metrics
@@ -421,6 +475,48 @@ def variant_metrics(v: Variant, runs: list[dict], train: dict, test: dict, r1_30
         if name not in m:
             m[name] = value / scale if MSE_NAME.match(name) and isinstance(value, (int, float)) else value
     return {k: float(val) for k, val in m.items()}
+
+
+def nn_anchor_metrics(results: dict, r1_30: dict, params: CartpoleAblationParams) -> dict:
+    """The nn_anchor variant's full metric set (un-prefixed names): :data:`NN_MEASURED` with CIs from
+    ``results`` (:func:`run_nn_anchor_models`), every other r1/30 name carried over."""
+    m = {}
+    for d, runs in results.items():
+        t, tr, z = ([r["mse_t"][k] for r in runs] for k in ("test", "train", "zero_raw"))
+        for name, stats in ((f"mse_traj_nn_d{d}_test", _summary(t, "sum", params)),
+                            (f"mse_traj_nn_d{d}_train", _summary(tr, "sum", params)),
+                            (f"zero_theta_ratio_nn_d{d}", _ratio(z, t, params))):
+            m[name] = stats["value"]
+            m.update({f"{name}_{c}": stats[c] for c in CI})
+    depths = sorted(results)
+    m["min_nn_test_over_train"] = min(m[f"mse_traj_nn_d{d}_test"] / m[f"mse_traj_nn_d{d}_train"] for d in depths)
+    m["mse_test_depth_spearman"] = float(scipy.stats.spearmanr(depths, [m[f"mse_traj_nn_d{d}_test"] for d in depths]).statistic)
+    for name, value in r1_30.items():
+        m.setdefault(name, value)
+    return {k: float(val) for k, val in m.items()}
+
+
+def nn_anchor_table(metrics: dict, r1_30: dict, sets: dict, record: dict) -> pd.DataFrame:
+    """Per depth: today's NN class (r1/30) beside the anchor-style class (measured here), test and training
+    MSE (eq. 21 summed over the 250 steps, mean over seeds, CI over seeds), test / train, no-policy / normal."""
+    rows = []
+    for d in NN_ANCHOR_DEPTHS:
+        rows.append({"policy_class": "today (tanh, unbounded force, sep-CMA-ES, eq. 17 + cost-to-go)", "depth": d,
+                     "n_params": n_params(d), "source": "r1/30",
+                     "mse_test": r1_30.get(f"mse_traj_nn_d{d}_test", np.nan), "mse_train": r1_30.get(f"mse_traj_nn_d{d}_train", np.nan),
+                     "zero_theta_ratio": r1_30.get(f"zero_theta_ratio_nn_d{d}", np.nan)})
+        g = lambda k: metrics[f"nn_anchor__{k}"]
+        rows.append({"policy_class": "nn_anchor (ReLU, 10 N x clip, full CMA-ES, plain eq. 17)", "depth": d,
+                     "n_params": n_params(d), "source": "measured here",
+                     "n_train": len(sets[d]["train"]["theta"]), "n_test": len(sets[d]["test"]["theta"]),
+                     "share_stable_drawn_train": record[f"share_stable_drawn_d{d}_train"],
+                     "share_stable_drawn_test": record[f"share_stable_drawn_d{d}_test"],
+                     "mse_test": g(f"mse_traj_nn_d{d}_test"), "mse_test_ci_low": g(f"mse_traj_nn_d{d}_test_ci_low"),
+                     "mse_test_ci_high": g(f"mse_traj_nn_d{d}_test_ci_high"), "mse_train": g(f"mse_traj_nn_d{d}_train"),
+                     "zero_theta_ratio": g(f"zero_theta_ratio_nn_d{d}")})
+    table = pd.DataFrame(rows)
+    table["test_over_train"] = table["mse_test"] / table["mse_train"]
+    return table
 
 
 def metric_sources(v: Variant, r1_30: dict) -> dict[str, str]:

@@ -69,7 +69,7 @@ class Draws(NamedTuple):
 
 
 def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 10,
-             cache_dir: Path | str | None = None) -> tuple[dict, float, Draws]:
+             cache_dir: Path | str | None = None, search: dict | None = None) -> tuple[dict, float, Draws]:
     """One dataset of asymptotically stable trajectories, the wall-clock seconds it took and its :class:`Draws`.
 
     R1 trains and evaluates on asymptotically stable trajectories only (section 5.2.1). Trajectories
@@ -79,6 +79,8 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
     lqr_gain_high (the element-wise gain factor range). ``cache_dir``: the CMA-ES
     chunk cache of :func:`~reprolib.policies.trajectories.generate_nn_dataset` (every round's chunks
     are keyed by the round's seed, so they share it); LQR rounds are one cheap rollout, not cached.
+    ``search``: the NN searches' settings (``generate_nn_dataset``'s keywords, e.g. ``policy="nn_anchor"``)
+    in place of ``params``' popsize and max_iter.
     """
     n = params.n_train if split == "train" else params.n_test
     seed = class_seed(params.seed, name, split, stream)
@@ -93,8 +95,9 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
         if name == "lqr":
             ds = generate_lqr_dataset(count, round_seed, low=params.lqr_gain_low, high=params.lqr_gain_high)
         else:
+            settings = dict(popsize=params.popsize, max_iter=params.max_iter) if search is None else search
             ds = generate_nn_dataset(class_depth(name), count, round_seed, n_workers=params.n_workers,
-                                     cache_dir=cache_dir, popsize=params.popsize, max_iter=params.max_iter)
+                                     cache_dir=cache_dir, **settings)
         is_stable = long_run_stable(ds)
         drawn += count
         stable += int(is_stable.sum())
