@@ -11,8 +11,9 @@ import yaml
 
 from reprolib.experiments import r2_lane_dataset as dataset_stage
 from reprolib.experiments import r2_lane_surrogates as experiment
+from reprolib.lane.baselines import BASELINES, baseline_closed_loop, padded_history
 from reprolib.lane.surrogates import SURROGATES, make_surrogate
-from reprolib.lane.windows import Scaler, make_windows
+from reprolib.lane.windows import Scaler, make_windows, run_poses
 from reprolib.pipeline import ParameterError, validate_params
 from reprolib.pipeline.paper_values import paper_beside_ours
 
@@ -86,6 +87,9 @@ def test_open_loop_verdict_rule():
     assert experiment.open_loop_verdict(0.25 * still, still) == "~"
     assert experiment.open_loop_verdict(0.3 * still, still) == "no"
     assert experiment.open_loop_verdict(math.nan, still) == "no"
+    cv = 0.001                                    # the stricter rule: at most constant velocity's one-step ADE
+    assert experiment.open_loop_verdict(cv, cv, experiment.OPEN_LOOP_MAX_OVER_CONSTANT_VELOCITY) == "~"
+    assert experiment.open_loop_verdict(1.01 * cv, cv, experiment.OPEN_LOOP_MAX_OVER_CONSTANT_VELOCITY) == "no"
 
 
 def test_cv_choice_rule_prefers_finite_closed_loop_then_open_loop():
@@ -193,12 +197,56 @@ def test_metrics_and_timings_cover_the_claim_names_apart(tiny):
     assert names - {"and", "or", "not", "abs", "min", "max"} <= set(m) | set(t)
     assert all(isinstance(v, (int, float, str)) for v in {**m, **t}.values())
     assert m["fix_non_graph_model"] in experiment.NON_GRAPH
+    for key in ("min_open_ade_over_constant_velocity", "min_open_ade_over_constant_turn_rate", "n_open_ok_vs_constant_velocity",
+                "constant_turn_rate_closed_ade_m", "min_closed_ade_over_best_baseline", "truth_closed_lateral_offset_m",
+                *(f"{n}_{c}" for n in SURROGATES for c in experiment.SEPARATING_COLUMNS)):
+        assert key in m, key
+    assert m["min_open_ade_over_constant_velocity"] == min(m[f"{n}_open_ade_over_constant_velocity"] for n in SURROGATES)
+    assert m["n_open_ok_vs_constant_velocity"] == sum(m[f"{n}_open_ade_over_constant_velocity"] <= 1 for n in SURROGATES)
+
+
+def test_kinematic_baselines_sit_beside_every_model_open_and_closed_loop(tiny):
+    a, params = tiny["a"], tiny["params"]
+    kinds = [f"baseline: {k}" for k in BASELINES]
+    open_tab = experiment.open_loop_table(a["summary"], a["baselines"])
+    assert list(open_tab["model"]) == [experiment.MODEL_KEYS[n] for n in SURROGATES] + kinds
+    assert list(open_tab.columns) == experiment.OPEN_LOOP_COLUMNS
+    o = open_tab.set_index("model")
+    assert o.loc["baseline: constant velocity", "open_ade_over_constant_velocity"] == 1.0
+    for name in SURROGATES:                       # the ratios are the model's ADE over the baseline's, same windows
+        r = o.loc[experiment.MODEL_KEYS[name]]
+        assert r["open_ade_over_constant_velocity"] == pytest.approx(
+            r["open_ade_m"] / o.loc["baseline: constant velocity", "open_ade_m"])
+        assert r["open_verdict_vs_constant_velocity"] == ("~" if r["open_ade_over_constant_velocity"] <= 1 else "no")
+    closed = experiment.closed_loop_table(a["summary"], a["baselines"])
+    assert list(closed["model"]) == ([experiment.MODEL_KEYS[n] for n in SURROGATES] + kinds
+                                     + [experiment.GROUND_TRUTH_ROW, experiment.SIMULATOR_ROW])
+    assert set(experiment.SEPARATING_COLUMNS) <= set(closed.columns)
+    assert closed[list(experiment.SEPARATING_COLUMNS)].iloc[:len(SURROGATES) + 3].notna().all().all()
+    c = closed.set_index("model")
+    truth = c.loc[experiment.GROUND_TRUTH_ROW]
+    assert truth["closed_ade_m"] == 0 and truth["closed_lane_acc"] == 1 and truth["closed_abs_phase_err_m"] == 0
+    assert truth["closed_speed_err_mps"] == 0 and truth["closed_lateral_err_m"] == 0
+    assert c.loc["baseline: stand still", "closed_speed_err_mps"] > 0
+    # the baselines start from the models' start poses; constant velocity repeats the run's last delta
+    ref, runs = a["study"]["refs"]["test"], tiny["data"]["test"]
+    k = len(ref["starts"])
+    hist = padded_history(runs, np.repeat(np.arange(len(runs)), k), np.tile(ref["starts"], len(runs)), 2)
+    cv = baseline_closed_loop("constant velocity", hist, params.closed_loop_steps)
+    np.testing.assert_array_equal(cv[:, 0], ref["poses"][:, 0])
+    b, s = 1, int(ref["starts"][1 % k])
+    poses = run_poses(runs[b // k])
+    np.testing.assert_allclose(cv[b, 3, :, :2], poses[s, :, :2] + 3 * (poses[s, :, :2] - poses[max(s - 1, 0), :, :2]))
 
 
 def test_error_growth_table_holds_the_drawn_curves(tiny):
     curves = experiment.mean_curves(tiny["a"]["study"]["results"])
     table = experiment.error_growth_table({**curves, "stand still": curves["mlp"] * 2}, 0.032)
     assert list(table.columns) == ["t_s"] + [f"{n}_ade_m" for n in SURROGATES] + ["stand_still_ade_m"]
+    _, baseline_curves = experiment.baselines_table(tiny["data"], tiny["a"]["study"], tiny["params"], tiny["a"]["sim_ref"])
+    table = experiment.error_growth_table({**curves, **baseline_curves}, 0.032)
+    assert list(table.columns)[-4:] == ["stand_still_ade_m", "constant_velocity_ade_m", "constant_turn_rate_ade_m",
+                                        "simulator_perturbed_ade_m"]
     np.testing.assert_allclose(table["t_s"], 0.032 * np.arange(1, tiny["params"].closed_loop_steps + 1))
     np.testing.assert_array_equal(table["gat_ade_m"], curves["gat"][1:])
 

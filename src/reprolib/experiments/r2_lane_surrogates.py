@@ -24,19 +24,28 @@ Steps
    every model uses the same fixed Adam ``lr``.
 3. **Open loop** on every window of the test scenarios: ``open_ade`` = ADE (m) of the one-step-ahead
    prediction from the true history, ``open_fde`` = displacement error (m) at the m-th predicted
-   step (equal to ``open_ade`` when m = 1). Reference: the stand-still predictor (zero delta).
+   step (equal to ``open_ade`` when m = 1). References: the kinematic baselines of
+   :mod:`reprolib.lane.baselines` (stand still, constant velocity, constant speed and turn rate) on the
+   same windows, from the last two true poses (:func:`~reprolib.lane.baselines.padded_history`: a run's
+   first window repeats its start pose, where the robots are at rest), and the model's ADE over each.
 4. **Closed loop** (Figure 3.2): from true histories at ``closed_loop_starts`` start steps of every
    test scenario (and of the validation scenarios for the non-graph models: they pick the fix's
    model), all robots of all scenes at once, the model's first predicted delta is fed back for
    ``closed_loop_steps`` steps (R2 runs the whole scenario; the paper profile runs 80 s of the
    119 s runs). Metrics over steps 1..H: ADE, FDE (m), lane accuracy (share of robot-steps in the
-   true lane), heading error (rad), the share of finite poses. References: the stand-still and
-   constant-velocity (last delta repeated) extrapolations from the same starts, and the simulator
-   itself re-run from every test scenario's start with all robots moved 1 mm along the track
-   (:func:`simulator_reference`: how well the ground truth tracks its own recording).
+   true lane, i.e. the lane-keeping share), heading error (rad), the share of finite poses, and the
+   metrics of :mod:`reprolib.lane.metrics` that tell phase drift from leaving the lane: lateral offset
+   from the nearest lane centre and lateral error against the truth (m), off-track share, near-collision
+   pairs per scene and step, speed error (m/s), signed and absolute along-track phase error (m).
+   References: the three kinematic baselines from the same starts and 2-pose histories, the recorded
+   ground truth itself (its own lateral offset and near collisions), and the simulator itself re-run from
+   every test scenario's start with all robots moved 1 mm along the track (:func:`simulator_reference`:
+   how well the ground truth tracks its own recording).
 5. **Verdicts** (Table 6.1's columns, computed, not typed): open loop ``"~"`` (R2's mark) when the
    one-step ADE is at most :data:`OPEN_LOOP_MAX_SKILL` times the stand-still predictor's, else
-   ``"no"``; closed loop ``"yes"`` when lane accuracy >= :data:`CLOSED_LOOP_MIN_LANE_ACC` **and**
+   ``"no"`` (a lax rule: beside it, ``open_verdict_vs_constant_velocity`` is ``"~"`` only when the
+   one-step ADE is at most :data:`OPEN_LOOP_MAX_OVER_CONSTANT_VELOCITY` times constant velocity's);
+   closed loop ``"yes"`` when lane accuracy >= :data:`CLOSED_LOOP_MIN_LANE_ACC` **and**
    ADE <= :data:`CLOSED_LOOP_MAX_ADE_M` (one lane width), ``"~"`` when exactly one holds, ``"no"``
    otherwise (:func:`closed_loop_verdict`), on the means over seeds.
 6. **The fix** (beyond R2, after section 3.4's diagnosis): the best non-graph model (smallest mean
@@ -70,6 +79,8 @@ import torch
 from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, field_validator
 from tqdm.auto import tqdm
 
+from ..lane.baselines import BASELINES, baseline_closed_loop, baseline_open_loop, padded_history
+from ..lane.metrics import closed_loop_metrics
 from ..lane.simulator import LaneScenario, simulate
 from ..lane.track import Track
 from ..lane.dataset import load_run, scenario_from_dataset
@@ -97,12 +108,16 @@ CLOSED_LOOP_MIN_LANE_ACC = 0.9          # closed loop "yes" needs >= 90 % of rob
 CLOSED_LOOP_MAX_ADE_M = Track().lane_width   # ... and a mean position error of at most one lane width (0.2 m)
 SIM_SHIFT_M = 0.001                     # m, start-position shift of the perturbed-simulator reference
 OPEN_LOOP_MAX_SKILL = 0.25              # open loop "~": one-step ADE <= 0.25 x the stand-still predictor's
+OPEN_LOOP_MAX_OVER_CONSTANT_VELOCITY = 1.0   # stricter open loop "~": one-step ADE <= constant velocity's
+#: column / metric stems of the kinematic baselines (:data:`reprolib.lane.baselines.BASELINES`)
+BASELINE_STEMS = {kind: kind.replace(" ", "_") for kind in BASELINES}
+GROUND_TRUTH_ROW = "ground truth (recorded)"
 #: the numbers of R2's main claims: open loop fine, closed loop fails (R2-11, 12, 26, 30), GAT beats GCN (R2-13),
 #: and whether the fix beyond R2 keeps the robots in their lanes
 HEADLINE = ("n_open_ok", "n_closed_faithful", "closed_loop_error_growth_mlp_cnn_lstm", "closed_loop_error_gat",
             "gat_minus_gcn_closed_ade_m", "fix_closed_lane_acc")
 COLORS = {"mlp": "tab:blue", "cnn": "tab:orange", "lstm": "tab:green", "gcn": "tab:purple", "gat": "tab:red",
-          "stand still": "0.5", "constant velocity": "0.2", "simulator": "k"}
+          "stand still": "0.5", "constant velocity": "0.2", "constant turn rate": "tab:brown", "simulator": "k"}
 
 Grid = Annotated[list[PositiveInt], Field(min_length=1)]     # a list of distinct ints, e.g. [1, 2, 4, 8]
 
@@ -211,44 +226,63 @@ def open_metrics(model: Surrogate, windows: Windows) -> dict:
     with np.errstate(all="ignore"):
         pred = open_loop(model, windows)
         future = windows.future[:, :, :model.n_future]
-        still = np.repeat(windows.past[:, :, -1:], 1, axis=2)
+        still = baseline_open_loop("stand still", windows, 1)
         return {"open_ade_m": ade(pred[:, :, :1], future[:, :, :1]),
                 "open_fde_m": fde(pred, future, time_axis=2),
                 "open_still_ade_m": ade(still, future[:, :, :1])}
 
 
-def closed_metrics(poses: np.ndarray, ref: dict, track: Track) -> dict:
-    """Closed-loop ADE, FDE (m), lane accuracy, heading error (rad), finite share over steps 1..H of
-    poses ``(B, H+1, N, 3)``; ``curve`` the per-step mean displacement error (m), ``(H+1,)``."""
+def open_baselines(windows: Windows, runs: list, n_future: int) -> dict:
+    """``{kind: {"open_ade_m", "open_fde_m"}}`` of every kinematic baseline on ``windows`` (made from ``runs``):
+    one-step ADE and ``n_future``-th step FDE (m), from 2-pose histories (:func:`padded_history`)."""
+    past = padded_history(runs, windows.run, windows.step, 2)
+    future = windows.future[:, :, :n_future]
+    out = {}
+    for kind in BASELINES:
+        pred = baseline_open_loop(kind, past, n_future)
+        out[kind] = {"open_ade_m": ade(pred[:, :, :1], future[:, :, :1]), "open_fde_m": fde(pred, future, time_axis=2)}
+    return out
+
+
+def with_open_ratios(row: dict, base: Mapping[str, dict]) -> dict:
+    """``row`` plus ``open_<stem>_ade_m`` (each baseline's one-step ADE, m) and ``open_ade_over_<stem>`` (the row's
+    ``open_ade_m`` over it) for every baseline of ``base`` (:func:`open_baselines`)."""
+    out = dict(row)
+    for kind, b in base.items():
+        stem = BASELINE_STEMS[kind]
+        out[f"open_{stem}_ade_m"] = b["open_ade_m"]
+        out[f"open_ade_over_{stem}"] = _ratio(row["open_ade_m"], b["open_ade_m"])
+    return out
+
+
+def _ratio(a: float, b: float) -> float:
+    return a / b if b > 0 else math.inf if a > 0 else math.nan
+
+
+#: closed-loop columns from :func:`reprolib.lane.metrics.closed_loop_metrics`, each ``closed_<key>``
+SEPARATING = ("lateral_offset_m", "lateral_err_m", "off_track_share", "near_collision_pairs", "speed_err_mps",
+              "phase_err_m", "abs_phase_err_m")
+
+
+def closed_metrics(poses: np.ndarray, ref: dict, track: Track, dt: float = STEP_S) -> dict:
+    """Closed-loop ADE, FDE (m), lane accuracy (the lane-keeping share), heading error (rad), finite share and the
+    failure-separating metrics of :func:`reprolib.lane.metrics.closed_loop_metrics` (``closed_<key>``; speeds
+    over ``dt`` s steps) over steps 1..H of poses ``(B, H+1, N, 3)``; ``curve`` the per-step mean displacement
+    error (m), ``(H+1,)``."""
     p, t = poses[:, 1:], ref["poses"][:, 1:]
     with np.errstate(all="ignore"):
         err = np.hypot(poses[..., 0] - ref["poses"][..., 0], poses[..., 1] - ref["poses"][..., 1])
-        return {"closed_ade_m": ade(p, t), "closed_fde_m": fde(p, t), "closed_lane_acc": lane_accuracy(p, ref["lane"][:, 1:], track),
-                "closed_heading_err_rad": heading_error(p, t),
-                "closed_finite_share": float(np.mean(np.all(np.isfinite(p), axis=-1))),
-                "curve": err.mean(axis=(0, 2))}
+        out = {"closed_ade_m": ade(p, t), "closed_fde_m": fde(p, t), "closed_lane_acc": lane_accuracy(p, ref["lane"][:, 1:], track),
+               "closed_heading_err_rad": heading_error(p, t),
+               "closed_finite_share": float(np.mean(np.all(np.isfinite(p), axis=-1)))}
+        out.update({f"closed_{k}": v for k, v in closed_loop_metrics(poses, ref["poses"], track, dt).items()})
+        out["curve"] = err.mean(axis=(0, 2))
+        return out
 
 
 def model_closed_loop(model: Surrogate, ref: dict, horizon: int) -> np.ndarray:
     with np.errstate(all="ignore"):
         return closed_loop(model, ref["history"], horizon)
-
-
-def baseline_closed_loop(kind: str, runs: list, starts, horizon: int) -> np.ndarray:
-    """Poses ``(B, H+1, N, 3)`` of an extrapolation from step ``starts[b]`` of ``runs[b]``: ``"stand still"`` (the
-    pose at the start kept) or ``"constant velocity"`` (the last world-frame delta, start - 1 -> start, repeated;
-    zero at step 0)."""
-    if kind not in ("stand still", "constant velocity"):
-        raise ValueError(f"unknown baseline {kind!r}; allowed: 'stand still', 'constant velocity'")
-    last = np.stack([run_poses(r)[s] for r, s in zip(runs, starts)])                  # (B, N, 3)
-    delta = np.zeros_like(last)
-    if kind == "constant velocity":
-        delta = last - np.stack([run_poses(r)[max(s - 1, 0)] for r, s in zip(runs, starts)])
-        delta[..., 2] = (delta[..., 2] + np.pi) % (2 * np.pi) - np.pi
-    k = np.arange(horizon + 1)[None, :, None, None]
-    poses = last[:, None] + k * delta[:, None]
-    poses[..., 2] = (poses[..., 2] + np.pi) % (2 * np.pi) - np.pi
-    return poses
 
 
 def simulator_reference(data: dict, params: LaneSurrogatesParams, shift_m: float = SIM_SHIFT_M,
@@ -275,9 +309,11 @@ def simulator_reference(data: dict, params: LaneSurrogatesParams, shift_m: float
     return out
 
 
-def open_loop_verdict(open_ade_m: float, still_ade_m: float) -> str:
-    """``"~"`` (R2's "approximately right") if the one-step ADE <= OPEN_LOOP_MAX_SKILL x stand-still's, else ``"no"``."""
-    return "~" if open_ade_m <= OPEN_LOOP_MAX_SKILL * still_ade_m else "no"
+def open_loop_verdict(open_ade_m: float, still_ade_m: float, max_ratio: float = OPEN_LOOP_MAX_SKILL) -> str:
+    """``"~"`` (R2's "approximately right") if the one-step ADE <= ``max_ratio`` x the reference's (default: the
+    stand-still predictor's and OPEN_LOOP_MAX_SKILL; the stricter rule passes constant velocity's ADE and
+    OPEN_LOOP_MAX_OVER_CONSTANT_VELOCITY), else ``"no"`` (NaN fails)."""
+    return "~" if open_ade_m <= max_ratio * still_ade_m else "no"
 
 
 def closed_loop_verdict(lane_acc: float, ade_m: float) -> str:
@@ -355,10 +391,11 @@ def seeds_of(params: LaneSurrogatesParams, n: int | None = None) -> list[int]:
 
 
 def evaluate(model: Surrogate, data: dict, params: LaneSurrogatesParams, test_windows: Windows,
-             refs: dict, with_val: bool = True) -> dict:
-    """Open loop on the test windows, closed loop on the test (and, ``with_val``, the val) scenes; ``curve`` and the
-    first scene's ``poses`` of the test closed loop."""
-    out = dict(open_metrics(model, test_windows))
+             refs: dict, with_val: bool = True, open_base: Mapping[str, dict] | None = None) -> dict:
+    """Open loop on the test windows (with the ratios to the baselines' ``open_base``, :func:`open_baselines`, when
+    given), closed loop on the test (and, ``with_val``, the val) scenes; ``curve`` and the first scene's ``poses``
+    of the test closed loop."""
+    out = with_open_ratios(open_metrics(model, test_windows), open_base or {})
     for split in ("test", "val") if with_val else ("test",):
         poses = model_closed_loop(model, refs[split], params.closed_loop_steps)
         c = closed_metrics(poses, refs[split], data["track"])
@@ -380,6 +417,7 @@ def train_and_evaluate(params: LaneSurrogatesParams, data: dict, n_past: int, n_
     test_w = make_windows(data["test"], n_past, n_future)
     scaler = Scaler.fit(train_w)
     refs = {s: scene_reference(data[s], n_past, params.closed_loop_steps, params.closed_loop_starts) for s in ("test", "val")}
+    open_base = open_baselines(test_w, data["test"], n_future)
     models, records, results = {}, {}, {}
     jobs = [(name, seed) for name in SURROGATES for seed in seeds_of(params)]
     for name, seed in tqdm(jobs, desc="surrogates x seeds", disable=not progress):
@@ -387,14 +425,20 @@ def train_and_evaluate(params: LaneSurrogatesParams, data: dict, n_past: int, n_
         records[(name, seed)] = train_surrogate(model, train_w, val_w, params.epochs, params.lr, params.batch_size, seed)
         models[(name, seed)] = model
         # the validation closed loop only serves to pick the fix's non-graph model
-        results[(name, seed)] = evaluate(model, data, params, test_w, refs, with_val=name in NON_GRAPH)
+        results[(name, seed)] = evaluate(model, data, params, test_w, refs, with_val=name in NON_GRAPH,
+                                         open_base=open_base)
     return {"models": models, "records": records, "results": results, "scaler": scaler, "refs": refs,
-            "test_windows": test_w, "train_windows": train_w, "val_windows": val_w,
+            "test_windows": test_w, "train_windows": train_w, "val_windows": val_w, "open_baselines": open_base,
             "n_past": n_past, "n_future": n_future}
 
 
-METRIC_COLUMNS = ("open_ade_m", "open_fde_m", "open_still_ade_m", "closed_ade_m", "closed_fde_m", "closed_lane_acc",
-                  "closed_heading_err_rad", "closed_finite_share", "val_closed_ade_m", "val_closed_lane_acc")
+OPEN_RATIO_COLUMNS = tuple(c for stem in BASELINE_STEMS.values() for c in (f"open_{stem}_ade_m", f"open_ade_over_{stem}"))
+SEPARATING_COLUMNS = tuple(f"closed_{k}" for k in SEPARATING)
+METRIC_COLUMNS = ("open_ade_m", "open_fde_m", "open_still_ade_m", *OPEN_RATIO_COLUMNS, "closed_ade_m", "closed_fde_m",
+                  "closed_lane_acc", "closed_heading_err_rad", "closed_finite_share", *SEPARATING_COLUMNS,
+                  "val_closed_ade_m", "val_closed_lane_acc")
+#: summary columns that get a 95 % confidence half-width over seeds (``<column>_ci95``, :func:`summarise`)
+CI_COLUMNS = ("closed_ade_m", "closed_lane_acc", *SEPARATING_COLUMNS)
 
 
 def per_seed_table(study: dict, variant: str = "baseline") -> pd.DataFrame:
@@ -409,15 +453,28 @@ def per_seed_table(study: dict, variant: str = "baseline") -> pd.DataFrame:
 
 
 def summarise(per_seed: pd.DataFrame) -> pd.DataFrame:
-    """Mean over seeds per (surrogate, variant) with the verdicts and the std of the closed-loop ADE and training time."""
+    """Mean over seeds per (surrogate, variant) with the verdicts, the std of the closed-loop ADE and training time,
+    and for :data:`CI_COLUMNS` the half-width ``<column>_ci95`` of the Student-t 95 % confidence interval of the
+    mean over seeds (NaN for one seed)."""
+    import scipy.stats
+
     cols = [c for c in METRIC_COLUMNS + ("train_s",) if c in per_seed]
     g = per_seed.groupby(["surrogate", "variant"], sort=False)
     s = g[cols].mean().reset_index()
     s["closed_ade_std_m"] = g["closed_ade_m"].std().to_numpy()
     s["train_s_std"] = g["train_s"].std().to_numpy()
     s["n_seeds"] = g["seed"].count().to_numpy()
+    n = s["n_seeds"].to_numpy(float)
+    with np.errstate(all="ignore"):
+        t95 = np.where(n > 1, scipy.stats.t.ppf(0.975, np.maximum(n - 1, 1)), np.nan)
+        for c in CI_COLUMNS:
+            if c in per_seed:
+                s[f"{c}_ci95"] = t95 * g[c].std().to_numpy() / np.sqrt(n)
     s.insert(1, "model", s["surrogate"].map(MODEL_KEYS))
     s["open_verdict"] = [open_loop_verdict(a, b) for a, b in zip(s["open_ade_m"], s["open_still_ade_m"])]
+    if "open_constant_velocity_ade_m" in s:
+        s["open_verdict_vs_constant_velocity"] = [open_loop_verdict(a, b, OPEN_LOOP_MAX_OVER_CONSTANT_VELOCITY)
+                                                  for a, b in zip(s["open_ade_m"], s["open_constant_velocity_ade_m"])]
     s["closed_verdict"] = [closed_loop_verdict(a, b) for a, b in zip(s["closed_lane_acc"], s["closed_ade_m"])]
     return s
 
@@ -427,29 +484,59 @@ SIMULATOR_ROW = "simulator re-run: starts moved 1 mm"
 
 def baselines_table(data: dict, study: dict, params: LaneSurrogatesParams, sim_ref: dict | None = None
                     ) -> tuple[pd.DataFrame, dict]:
-    """Closed-loop metrics of the stand-still and constant-velocity extrapolations on the test scenes, and of
-    the perturbed simulator (:func:`simulator_reference`, from step 0 of the test scenarios) when given."""
+    """Open- and closed-loop metrics of the kinematic baselines (:mod:`reprolib.lane.baselines`, rows ``"baseline:
+    <kind>"``) on the test windows and scenes, from 2-pose histories at the same starts (:func:`padded_history`),
+    the recorded ground truth (its own lateral offset and near collisions), and the perturbed simulator
+    (:func:`simulator_reference`, from step 0 of the test scenarios) when given; with the curves of the baselines
+    and the simulator."""
     rows, curves = [], {}
     ref = study["refs"]["test"]
-    runs = [r for r in data["test"] for _ in ref["starts"]]
-    starts = np.tile(ref["starts"], len(data["test"]))
-    for kind in ("stand still", "constant velocity"):
-        c = closed_metrics(baseline_closed_loop(kind, runs, starts, params.closed_loop_steps), ref, data["track"])
+    n_runs, k = len(data["test"]), len(ref["starts"])        # scene b: start b % k of test run b // k
+    history = padded_history(data["test"], np.repeat(np.arange(n_runs), k), np.tile(ref["starts"], n_runs), 2)
+    for kind in BASELINES:
+        c = closed_metrics(baseline_closed_loop(kind, history, params.closed_loop_steps), ref, data["track"])
         curves[kind] = c.pop("curve")
-        rows.append({"model": f"baseline: {kind}", "variant": "extrapolation", **c})
+        row = {"model": f"baseline: {kind}", "variant": "extrapolation", **study["open_baselines"][kind]}
+        rows.append({**with_open_ratios(row, study["open_baselines"]), **c})
+    truth = closed_metrics(ref["poses"], ref, data["track"])
+    truth.pop("curve")
+    rows.append({"model": GROUND_TRUTH_ROW, "variant": "reference", **truth})
     if sim_ref is not None:
         c = {k: v for k, v in sim_ref.items() if k not in ("curve", "shift_m")}
         curves[SIMULATOR_ROW] = sim_ref["curve"]
         rows.append({"model": SIMULATOR_ROW, "variant": "reference", **c})
     df = pd.DataFrame(rows)
+    df["open_verdict"] = [open_loop_verdict(a, b) if np.isfinite(a) else np.nan
+                          for a, b in zip(df["open_ade_m"], df["open_stand_still_ade_m"])]
+    df["open_verdict_vs_constant_velocity"] = [
+        open_loop_verdict(a, b, OPEN_LOOP_MAX_OVER_CONSTANT_VELOCITY) if np.isfinite(a) else np.nan
+        for a, b in zip(df["open_ade_m"], df["open_constant_velocity_ade_m"])]
     df["closed_verdict"] = [closed_loop_verdict(a, b) for a, b in zip(df["closed_lane_acc"], df["closed_ade_m"])]
     return df, curves
 
 
+OPEN_LOOP_COLUMNS = ["model", "variant", "n_seeds", "open_ade_m", "open_fde_m", *OPEN_RATIO_COLUMNS, "open_verdict",
+                     "open_verdict_vs_constant_velocity"]
+CLOSED_LOOP_COLUMNS = ["model", "variant", "n_seeds", "open_ade_m", "closed_ade_m", "closed_ade_std_m", "closed_ade_m_ci95",
+                       "closed_fde_m", "closed_lane_acc", "closed_lane_acc_ci95", "closed_heading_err_rad",
+                       "closed_finite_share", *[c for s in SEPARATING_COLUMNS for c in (s, f"{s}_ci95")],
+                       "open_verdict", "open_verdict_vs_constant_velocity", "closed_verdict"]
+
+
+def open_loop_table(summary: pd.DataFrame, baselines: pd.DataFrame) -> pd.DataFrame:
+    """The models (means over seeds) and the kinematic baselines on the test windows: one-step ADE, m-th step FDE
+    (m), each baseline's one-step ADE and the row's ADE over it, the two open-loop verdicts."""
+    base = baselines[baselines["variant"] == "extrapolation"]
+    return pd.concat([summary.reindex(columns=OPEN_LOOP_COLUMNS), base.reindex(columns=OPEN_LOOP_COLUMNS)],
+                     ignore_index=True)
+
+
 def closed_loop_table(summary: pd.DataFrame, baselines: pd.DataFrame) -> pd.DataFrame:
-    cols = ["model", "variant", "n_seeds", "open_ade_m", "closed_ade_m", "closed_ade_std_m", "closed_fde_m", "closed_lane_acc",
-            "closed_heading_err_rad", "closed_finite_share", "open_verdict", "closed_verdict"]
-    return pd.concat([summary[cols], baselines], ignore_index=True).reindex(columns=cols)
+    """The models (means over seeds, 95 % half-widths ``_ci95`` over seeds) and the baselines and references of
+    :func:`baselines_table` closed loop: ADE, FDE (m), lane accuracy, heading error (rad), finite share, the
+    failure-separating metrics (:data:`SEPARATING_COLUMNS`) and the verdicts."""
+    cols = CLOSED_LOOP_COLUMNS
+    return pd.concat([summary.reindex(columns=cols), baselines.reindex(columns=cols)], ignore_index=True)
 
 
 def mean_curves(results: dict) -> dict:
@@ -459,8 +546,9 @@ def mean_curves(results: dict) -> dict:
 
 
 #: column stems of the curves that are not surrogates (:func:`error_growth_table`)
-CURVE_COLUMNS = {"stand still": "stand_still", "constant velocity": "constant_velocity",
-                 SIMULATOR_ROW: "simulator_perturbed"}
+CURVE_COLUMNS = {**BASELINE_STEMS, SIMULATOR_ROW: "simulator_perturbed"}
+#: legend labels of curves whose name is terse (:func:`plot_error_growth`)
+CURVE_LABELS = {"constant turn rate": "constant speed + turn rate (CTRV)"}
 
 
 def error_growth_table(curves: Mapping[str, np.ndarray], dt: float) -> pd.DataFrame:
@@ -495,7 +583,8 @@ def fix_study(params: LaneSurrogatesParams, data: dict, study: dict, summary: pd
                                                 params.batch_size, seed, noise_std=params.fix_noise_std,
                                                 rollout_steps=k)
         models[(name, seed)] = model
-        results[(name, seed)] = evaluate(model, data, params, study["test_windows"], study["refs"], with_val=False)
+        results[(name, seed)] = evaluate(model, data, params, study["test_windows"], study["refs"], with_val=False,
+                                         open_base=study.get("open_baselines"))
     return {"names": names, "models": models, "records": records, "results": results, "n_past": n, "n_future": m}
 
 
@@ -698,7 +787,15 @@ def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd
                   f"{name}_closed_finite_share": r["closed_finite_share"],
                   f"{name}_closed_over_open_ade": r["closed_ade_m"] / r["open_ade_m"],
                   f"{name}_open_ok": int(r["open_verdict"] == "~"), f"{name}_faithful": int(r["closed_verdict"] == "yes")})
+        for stem in BASELINE_STEMS.values():
+            m[f"{name}_open_ade_over_{stem}"] = r[f"open_ade_over_{stem}"]
+        m[f"{name}_open_ok_vs_constant_velocity"] = int(r["open_verdict_vs_constant_velocity"] == "~")
+        m.update({f"{name}_{c}": r[c] for c in SEPARATING_COLUMNS})
     m["n_open_ok"] = sum(m[f"{n}_open_ok"] for n in SURROGATES)
+    m["n_open_ok_vs_constant_velocity"] = sum(m[f"{n}_open_ok_vs_constant_velocity"] for n in SURROGATES)
+    for stem in BASELINE_STEMS.values():
+        m[f"min_open_ade_over_{stem}"] = min(m[f"{n}_open_ade_over_{stem}"] for n in SURROGATES)
+    m["max_open_ade_over_constant_velocity"] = max(m[f"{n}_open_ade_over_constant_velocity"] for n in SURROGATES)
     m["n_closed_faithful"] = sum(m[f"{n}_faithful"] for n in SURROGATES)
     m["min_closed_over_open_ade"] = min(m[f"{n}_closed_over_open_ade"] for n in SURROGATES)
     m["max_closed_lane_acc"] = max(m[f"{n}_closed_lane_acc"] for n in SURROGATES)
@@ -706,11 +803,20 @@ def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd
     m["gat_minus_gcn_closed_ade_m"] = m["gat_closed_ade_m"] - m["gcn_closed_ade_m"]
     m["gat_minus_gcn_closed_lane_acc"] = m["gat_closed_lane_acc"] - m["gcn_closed_lane_acc"]
     bl = baselines.set_index("model")
-    for kind in ("stand still", "constant velocity"):
-        key = kind.replace(" ", "_")
-        m[f"{key}_closed_ade_m"] = bl.loc[f"baseline: {kind}", "closed_ade_m"]
-        m[f"{key}_closed_lane_acc"] = bl.loc[f"baseline: {kind}", "closed_lane_acc"]
-    m["min_closed_ade_over_stand_still"] = m["min_closed_ade_m"] / m["stand_still_closed_ade_m"]
+    for kind, key in BASELINE_STEMS.items():
+        r = bl.loc[f"baseline: {kind}"]
+        m[f"{key}_open_ade_m"] = r["open_ade_m"]
+        m.update({f"{key}_{c}": r[c] for c in ("closed_ade_m", "closed_lane_acc", *SEPARATING_COLUMNS)})
+        m[f"min_closed_ade_over_{key}"] = _ratio(m["min_closed_ade_m"], m[f"{key}_closed_ade_m"])
+    m["best_baseline_closed_ade_m"] = min(m[f"{k}_closed_ade_m"] for k in BASELINE_STEMS.values())
+    m["max_baseline_closed_lane_acc"] = max(m[f"{k}_closed_lane_acc"] for k in BASELINE_STEMS.values())
+    m["min_closed_ade_over_best_baseline"] = _ratio(m["min_closed_ade_m"], m["best_baseline_closed_ade_m"])
+    m["n_closed_ade_beats_best_baseline"] = sum(int(m[f"{n}_closed_ade_m"] < m["best_baseline_closed_ade_m"])
+                                                for n in SURROGATES)
+    m["min_closed_lateral_offset_m"] = min(m[f"{n}_closed_lateral_offset_m"] for n in SURROGATES)
+    m["min_closed_abs_phase_err_m"] = min(m[f"{n}_closed_abs_phase_err_m"] for n in SURROGATES)
+    m["truth_closed_lateral_offset_m"] = bl.loc[GROUND_TRUTH_ROW, "closed_lateral_offset_m"]
+    m["truth_closed_near_collision_pairs"] = bl.loc[GROUND_TRUTH_ROW, "closed_near_collision_pairs"]
     m["simulator_perturbed_closed_ade_m"] = sim_ref["closed_ade_m"]
     m["simulator_perturbed_closed_lane_acc"] = sim_ref["closed_lane_acc"]
     m["simulator_faithful"] = int(closed_loop_verdict(sim_ref["closed_lane_acc"], sim_ref["closed_ade_m"]) == "yes")
@@ -880,7 +986,7 @@ def _frame(ax, track: Track, title: str):
 def plot_error_growth(ax, curves: Mapping[str, np.ndarray], dt: float, styles: Mapping[str, str] | None = None,
                       labels: Mapping[str, str] | None = None):
     """Mean closed-loop position error (m) against time since the start (s), log scale."""
-    styles, labels = styles or {}, labels or {}
+    styles, labels = styles or {}, {**CURVE_LABELS, **(labels or {})}
     for name, curve in curves.items():
         t = np.arange(len(curve)) * dt
         base = name.split(" ")[0] if name.split(" ")[0] in COLORS else name

@@ -7,6 +7,8 @@
   preprocessing, scenario-level splits.
 - :mod:`~reprolib.lane.windows`, :mod:`~reprolib.lane.graphs`, :mod:`~reprolib.lane.surrogates`,
   :mod:`~reprolib.lane.training`, :mod:`~reprolib.lane.rollout`: the learned surrogates.
+- :mod:`~reprolib.lane.baselines`: kinematic baselines (stand still, constant velocity, CTRV), open and closed loop.
+- :mod:`~reprolib.lane.metrics`: closed-loop metrics that tell phase drift from leaving the lane.
 
 Import from the submodules (this file imports nothing, so a stage depends only on what it uses).
 """
