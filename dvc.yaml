@@ -233,6 +233,8 @@ stages:
     - reports/tables/r1_ablation_lqr.md: {cache: false}
     - reports/tables/r1_ablation_metric_sources.csv: {cache: false}
     - reports/tables/r1_ablation_metric_sources.md: {cache: false}
+    - reports/tables/r1_ablation_nn.csv: {cache: false}
+    - reports/tables/r1_ablation_nn.md: {cache: false}
     - reports/tables/r1_ablation_lqr_timing.csv: {cache: false}
     - reports/tables/r1_ablation_lqr_timing.md: {cache: false}
     - reports/figures/r1_ablation_lqr.png: {cache: false}
@@ -404,9 +406,11 @@ stages:
     - src/reprolib/experiments/r2_lane_surrogates.py
     - src/reprolib/lane/__init__.py
     - src/reprolib/lane/assets/diff_drive_robot.urdf
+    - src/reprolib/lane/baselines.py
     - src/reprolib/lane/behaviour.py
     - src/reprolib/lane/dataset.py
     - src/reprolib/lane/graphs.py
+    - src/reprolib/lane/metrics.py
     - src/reprolib/lane/rollout.py
     - src/reprolib/lane/simulator.py
     - src/reprolib/lane/surrogates.py
@@ -434,6 +438,8 @@ stages:
     - reports/tables/r2_surrogate_cv_summary.md: {cache: false}
     - reports/tables/r2_surrogate_metrics_per_seed.csv: {cache: false}
     - reports/tables/r2_surrogate_metrics_per_seed.md: {cache: false}
+    - reports/tables/r2_surrogate_open_loop.csv: {cache: false}
+    - reports/tables/r2_surrogate_open_loop.md: {cache: false}
     - reports/tables/r2_surrogate_closed_loop.csv: {cache: false}
     - reports/tables/r2_surrogate_closed_loop.md: {cache: false}
     - reports/tables/r2_surrogate_fix.csv: {cache: false}
@@ -1144,9 +1150,11 @@ stages:
     - src/reprolib/experiments/r3_vehicles.py
     - src/reprolib/lane/__init__.py
     - src/reprolib/lane/assets/diff_drive_robot.urdf
+    - src/reprolib/lane/baselines.py
     - src/reprolib/lane/behaviour.py
     - src/reprolib/lane/dataset.py
     - src/reprolib/lane/graphs.py
+    - src/reprolib/lane/metrics.py
     - src/reprolib/lane/rollout.py
     - src/reprolib/lane/simulator.py
     - src/reprolib/lane/surrogates.py
@@ -1241,6 +1249,7 @@ stages:
     - reports/tables/r1_protocol.csv
     - reports/tables/r1_ablation_lqr.csv
     - reports/tables/r1_ablation_metric_sources.csv
+    - reports/tables/r1_ablation_nn.csv
     - reports/tables/r1_ablation_lqr_timing.csv
     - reports/figures/r1_ablation_lqr.png
     - reports/metrics/r1_50_cartpole_ablation.json
@@ -1277,6 +1286,7 @@ stages:
     - reports/tables/r2_surrogate_cv.csv
     - reports/tables/r2_surrogate_cv_summary.csv
     - reports/tables/r2_surrogate_metrics_per_seed.csv
+    - reports/tables/r2_surrogate_open_loop.csv
     - reports/tables/r2_surrogate_closed_loop.csv
     - reports/tables/r2_surrogate_fix.csv
     - reports/tables/r2_error_growth.csv
@@ -1455,6 +1465,7 @@ plots:
       - gcn_ade_m
       - gat_ade_m
       - constant_velocity_ade_m
+      - constant_turn_rate_ade_m
     title: 'R2: closed-loop error growth'
     x_label: closed-loop time (s)
     y_label: ADE (m)

@@ -34,6 +34,7 @@ r1_50_cartpole_ablation:
   trajectory_epochs: 3
   n_train_more: 80
   anchor_epochs: 2
+  nn_anchor_maxfevals: 800
   n_boot: 1000
   n_workers: 1
 

@@ -60,6 +60,7 @@ r1_50_cartpole_ablation:
   anchor_batch_size: 32
   anchor_lr: 0.0004
   anchor_samples: 40000    # its max_size 50000 x split 0.8
+  nn_anchor_maxfevals: 3200  # anchor-style NN searches: our searches' budget (32 x 100) as the stated cap
   n_boot: 10000
   n_workers: 2
 

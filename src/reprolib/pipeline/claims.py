@@ -49,7 +49,7 @@ from simpleeval import EvalWithCompoundTypes
 VERDICTS = ("reproduced", "partly", "not reproduced", "not yet run")
 KINDS = ("finding", "setup", "not applicable")
 REGISTRY_COLUMNS = ["id", "report", "section", "claim", "metric", "paper_value", "results", "rule", "partly_rule",
-                    "kind", "kind_reason", "contradiction", "evidence", "issue"]
+                    "kind", "kind_reason", "contradiction", "evidence", "issue", "rule_change"]
 #: suffix of a declared-variant stage -> (claims.csv column, label); the rules are the same, the data the variant's
 DECLARED_VARIANTS = {"_lr1e4": ("verdict_actor_lr_1e-4", "actor lr 1e-4 (declared variant)")}
 #: results stage -> the ablation stage whose ``<variant>__<metric>`` metrics explain its claims' gaps

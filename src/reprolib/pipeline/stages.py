@@ -136,7 +136,7 @@ _PRIMARY: tuple[Stage, ...] = (
         notebook="notebooks/r1/50_cartpole_ablation.ipynb",
         inputs=("data/r1/trajectories", "reports/metrics/r1_30_cartpole_models.json", "data/r1_protocol.csv"),
         data=("data/r1/ablation",),
-        tables=("r1_protocol", "r1_ablation_lqr", "r1_ablation_metric_sources"),
+        tables=("r1_protocol", "r1_ablation_lqr", "r1_ablation_metric_sources", "r1_ablation_nn"),
         timing_tables=("r1_ablation_lqr_timing",),
         figures=("r1_ablation_lqr",),
     ),
@@ -172,7 +172,7 @@ _PRIMARY: tuple[Stage, ...] = (
         notebook="notebooks/r2/20_lane_surrogates.ipynb",
         inputs=("data/r2/lane_runs", "data/r2/lane_preprocessing.npz"),
         data=("data/r2/surrogates",),
-        tables=("r2_surrogate_cv", "r2_surrogate_cv_summary", "r2_surrogate_metrics_per_seed",
+        tables=("r2_surrogate_cv", "r2_surrogate_cv_summary", "r2_surrogate_metrics_per_seed", "r2_surrogate_open_loop",
                 "r2_surrogate_closed_loop", "r2_surrogate_fix", "r2_error_growth"),
         timing_tables=("r2_surrogate_cv_timing", "r2_surrogate_metrics_per_seed_timing", "r2_surrogate_fix_timing",
                        "r2_surrogate_timing", "r2_table6_1_model_comparison"),
@@ -296,7 +296,8 @@ STAGES: tuple[Stage, ...] = _PRIMARY + _R3_VARIANTS + (
 #: Curves a user compares across experiments (``dvc plots diff``).
 PLOTS: tuple[Plot, ...] = (
     Plot("r2_error_growth", "t_s",
-         ("mlp_ade_m", "cnn_ade_m", "lstm_ade_m", "gcn_ade_m", "gat_ade_m", "constant_velocity_ade_m"),
+         ("mlp_ade_m", "cnn_ade_m", "lstm_ade_m", "gcn_ade_m", "gat_ade_m", "constant_velocity_ade_m",
+          "constant_turn_rate_ade_m"),
          "R2: closed-loop error growth", "closed-loop time (s)", "ADE (m)"),
     Plot("r1_mse_per_step", "t_s", ("mse_depth_0", "mse_depth_1", "mse_depth_3", "mse_depth_5"),
          "R1: trajectory-based model test MSE per step (Figure 9)", "time (s)", "MSE (eq. 21, per step)"),
