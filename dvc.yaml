@@ -1153,6 +1153,7 @@ stages:
     - src/reprolib/lane/baselines.py
     - src/reprolib/lane/behaviour.py
     - src/reprolib/lane/dataset.py
+    - src/reprolib/lane/fast_inference.py
     - src/reprolib/lane/graphs.py
     - src/reprolib/lane/metrics.py
     - src/reprolib/lane/rollout.py
