@@ -469,6 +469,144 @@ stages:
     - reports/metrics/r2_20_lane_surrogates_timing.json: {cache: false}
     metrics:
     - reports/metrics/r2_20_lane_surrogates_headline.json: {cache: false}
+  r2_30_rl_agents:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r2/30_rl_agents.ipynb
+    deps:
+    - notebooks/r2/30_rl_agents.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/common/__init__.py
+    - src/reprolib/common/run_aggregates.py
+    - src/reprolib/common/torch_training.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r2_lane_dataset.py
+    - src/reprolib/experiments/r2_lane_surrogates.py
+    - src/reprolib/experiments/r2_pose_agents.py
+    - src/reprolib/lane/__init__.py
+    - src/reprolib/lane/assets/diff_drive_robot.urdf
+    - src/reprolib/lane/baselines.py
+    - src/reprolib/lane/behaviour.py
+    - src/reprolib/lane/dataset.py
+    - src/reprolib/lane/graphs.py
+    - src/reprolib/lane/imitation.py
+    - src/reprolib/lane/metrics.py
+    - src/reprolib/lane/pose_env.py
+    - src/reprolib/lane/pose_reward.py
+    - src/reprolib/lane/rollout.py
+    - src/reprolib/lane/simulator.py
+    - src/reprolib/lane/surrogates.py
+    - src/reprolib/lane/track.py
+    - src/reprolib/lane/training.py
+    - src/reprolib/lane/windows.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    - data/r2/lane_runs
+    - data/r2/lane_preprocessing.npz
+    params:
+    - r2_30_rl_agents
+    outs:
+    - data/r2/pose_agents
+    - reports/tables/r2_rl_learning_curves.csv: {cache: false}
+    - reports/tables/r2_rl_learning_curves.md: {cache: false}
+    - reports/tables/r2_rl_evaluation_episodes.csv: {cache: false}
+    - reports/tables/r2_rl_evaluation_episodes.md: {cache: false}
+    - reports/tables/r2_rl_evaluation.csv: {cache: false}
+    - reports/tables/r2_rl_evaluation.md: {cache: false}
+    - reports/tables/r2_rl_closed_loop.csv: {cache: false}
+    - reports/tables/r2_rl_closed_loop.md: {cache: false}
+    - reports/tables/r2_rl_training_timing.csv: {cache: false}
+    - reports/tables/r2_rl_training_timing.md: {cache: false}
+    - reports/tables/r2_rl_simulation_timing.csv: {cache: false}
+    - reports/tables/r2_rl_simulation_timing.md: {cache: false}
+    - reports/figures/r2_rl_learning_curves.png: {cache: false}
+    - reports/figures/r2_rl_evaluation.png: {cache: false}
+    - reports/figures/r2_fig4_9_ppo_closed_loop.png: {cache: false}
+    - reports/metrics/r2_30_rl_agents.json: {cache: false}
+    - reports/metrics/r2_30_rl_agents_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r2_30_rl_agents_headline.json: {cache: false}
+  r2_40_imitation:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r2/40_imitation.ipynb
+    deps:
+    - notebooks/r2/40_imitation.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/common/__init__.py
+    - src/reprolib/common/run_aggregates.py
+    - src/reprolib/common/torch_training.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r2_lane_dataset.py
+    - src/reprolib/experiments/r2_lane_surrogates.py
+    - src/reprolib/experiments/r2_pose_agents.py
+    - src/reprolib/lane/__init__.py
+    - src/reprolib/lane/assets/diff_drive_robot.urdf
+    - src/reprolib/lane/baselines.py
+    - src/reprolib/lane/behaviour.py
+    - src/reprolib/lane/dataset.py
+    - src/reprolib/lane/graphs.py
+    - src/reprolib/lane/imitation.py
+    - src/reprolib/lane/metrics.py
+    - src/reprolib/lane/pose_env.py
+    - src/reprolib/lane/pose_reward.py
+    - src/reprolib/lane/rollout.py
+    - src/reprolib/lane/simulator.py
+    - src/reprolib/lane/surrogates.py
+    - src/reprolib/lane/track.py
+    - src/reprolib/lane/training.py
+    - src/reprolib/lane/windows.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    - data/r2/lane_runs
+    - data/r2/lane_preprocessing.npz
+    - data/r2/pose_agents
+    params:
+    - r2_40_imitation
+    outs:
+    - data/r2/imitation
+    - reports/tables/r2_imitation_demonstrations.csv: {cache: false}
+    - reports/tables/r2_imitation_demonstrations.md: {cache: false}
+    - reports/tables/r2_dagger_rounds.csv: {cache: false}
+    - reports/tables/r2_dagger_rounds.md: {cache: false}
+    - reports/tables/r2_imitation_training_curves.csv: {cache: false}
+    - reports/tables/r2_imitation_training_curves.md: {cache: false}
+    - reports/tables/r2_imitation_evaluation_episodes.csv: {cache: false}
+    - reports/tables/r2_imitation_evaluation_episodes.md: {cache: false}
+    - reports/tables/r2_imitation_evaluation.csv: {cache: false}
+    - reports/tables/r2_imitation_evaluation.md: {cache: false}
+    - reports/tables/r2_imitation_closed_loop.csv: {cache: false}
+    - reports/tables/r2_imitation_closed_loop.md: {cache: false}
+    - reports/tables/r2_imitation_training_timing.csv: {cache: false}
+    - reports/tables/r2_imitation_training_timing.md: {cache: false}
+    - reports/tables/r2_imitation_simulation_timing.csv: {cache: false}
+    - reports/tables/r2_imitation_simulation_timing.md: {cache: false}
+    - reports/tables/r2_table5_3_imitation_comparison.csv: {cache: false}
+    - reports/tables/r2_table5_3_imitation_comparison.md: {cache: false}
+    - reports/figures/r2_imitation_training_curves.png: {cache: false}
+    - reports/figures/r2_imitation_rewards.png: {cache: false}
+    - reports/figures/r2_fig5_1_bc_closed_loop.png: {cache: false}
+    - reports/figures/r2_fig5_2_dagger_closed_loop.png: {cache: false}
+    - reports/metrics/r2_40_imitation.json: {cache: false}
+    - reports/metrics/r2_40_imitation_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r2_40_imitation_headline.json: {cache: false}
   r3_10_vehicles:
     cmd: python -m reprolib.pipeline.run_notebook notebooks/r3/10_vehicles.ipynb
     deps:
@@ -1308,6 +1446,34 @@ stages:
     - reports/metrics/r2_20_lane_surrogates.json
     - reports/metrics/r2_20_lane_surrogates_headline.json
     - reports/metrics/r2_20_lane_surrogates_timing.json
+    - reports/tables/r2_rl_learning_curves.csv
+    - reports/tables/r2_rl_evaluation_episodes.csv
+    - reports/tables/r2_rl_evaluation.csv
+    - reports/tables/r2_rl_closed_loop.csv
+    - reports/tables/r2_rl_training_timing.csv
+    - reports/tables/r2_rl_simulation_timing.csv
+    - reports/figures/r2_rl_learning_curves.png
+    - reports/figures/r2_rl_evaluation.png
+    - reports/figures/r2_fig4_9_ppo_closed_loop.png
+    - reports/metrics/r2_30_rl_agents.json
+    - reports/metrics/r2_30_rl_agents_headline.json
+    - reports/metrics/r2_30_rl_agents_timing.json
+    - reports/tables/r2_imitation_demonstrations.csv
+    - reports/tables/r2_dagger_rounds.csv
+    - reports/tables/r2_imitation_training_curves.csv
+    - reports/tables/r2_imitation_evaluation_episodes.csv
+    - reports/tables/r2_imitation_evaluation.csv
+    - reports/tables/r2_imitation_closed_loop.csv
+    - reports/tables/r2_imitation_training_timing.csv
+    - reports/tables/r2_imitation_simulation_timing.csv
+    - reports/tables/r2_table5_3_imitation_comparison.csv
+    - reports/figures/r2_imitation_training_curves.png
+    - reports/figures/r2_imitation_rewards.png
+    - reports/figures/r2_fig5_1_bc_closed_loop.png
+    - reports/figures/r2_fig5_2_dagger_closed_loop.png
+    - reports/metrics/r2_40_imitation.json
+    - reports/metrics/r2_40_imitation_headline.json
+    - reports/metrics/r2_40_imitation_timing.json
     - reports/tables/r3_sec4_1_car.csv
     - reports/tables/r3_sec4_2_mariner_turn.csv
     - reports/tables/r3_sec4_10_start_draws.csv

@@ -66,6 +66,33 @@ r2_20_lane_surrogates:
   fix_n_seeds: 1
   timing_steps: 100
 
+r2_30_rl_agents:
+  n_seeds: 1
+  ppo_timesteps: 8192
+  a2c_timesteps: 8192
+  n_envs: 4
+  episode_length: 150
+  checkpoint_every: 4096
+  eval_episodes: 20
+  closed_loop_steps: 150
+  closed_loop_starts: 1
+  timing_steps: 100
+  n_boot: 1000
+
+r2_40_imitation:
+  n_seeds: 1
+  episode_length: 150
+  bc_epochs: 5
+  rl_expert_episodes: 20
+  dagger_rounds: 3
+  dagger_episodes_per_round: 10
+  dagger_epochs: 2
+  eval_episodes: 20
+  closed_loop_steps: 150
+  closed_loop_starts: 1
+  timing_steps: 100
+  n_boot: 1000
+
 r3_10_vehicles:
   drive_seconds: 6.0
   n_resets: 50

@@ -120,6 +120,46 @@ r2_20_lane_surrogates:
   timing_scenes: 100
   timing_repeats: 1
 
+r2_30_rl_agents:
+  seed: 0
+  n_seeds: 3
+  ppo_timesteps: 1000000     # R2's "1 million epochs", read as timesteps (an inference)
+  a2c_timesteps: 1000000
+  n_envs: 8
+  log_std_init: 0.0          # SB3's default
+  n_history: 5
+  episode_length: 288        # inferred from R2 5.1's x/288 scores
+  checkpoint_every: 100000
+  resume: false
+  eval_episodes: 100
+  eval_seed: 0
+  closed_loop_steps: 2500    # as r2_20
+  closed_loop_starts: 4
+  timing_steps: 5625         # 20 robots x 180 s at 32 ms
+  n_boot: 2000
+
+r2_40_imitation:
+  seed: 0
+  n_seeds: 3
+  n_history: 5
+  episode_length: 288
+  bc_epochs: 10
+  bc_batch_size: 256
+  bc_lr: 0.001
+  simulator_stride: 1
+  rl_expert_episodes: 500
+  dagger_rounds: 10          # R2 5.2: about 10 rounds
+  dagger_episodes_per_round: 50
+  dagger_beta_start: 1.0
+  dagger_beta_end: 0.0
+  dagger_epochs: 5
+  eval_episodes: 100
+  eval_seed: 0
+  closed_loop_steps: 2500
+  closed_loop_starts: 4
+  timing_steps: 5625
+  n_boot: 2000
+
 r3_10_vehicles:
   seed: 0
   drive_seconds: 15.0
