@@ -141,7 +141,7 @@ def evaluate_claims(registry: pd.DataFrame, metrics_dir: Path | str, variant_sta
                        for _, row in registry.iterrows()]
         columns.append(column)
     return out[["id", "report", "section", "claim", "kind", "metric", "paper_value", "our_value", "verdict", *columns,
-                "rule", "partly_rule", "results", "kind_reason", "contradiction", "evidence", "issue"]]
+                "rule", "partly_rule", "results", "kind_reason", "contradiction", "evidence", "issue", "rule_change"]]
 
 
 def _paper_number(text) -> float | None:
