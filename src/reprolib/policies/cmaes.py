@@ -213,6 +213,13 @@ def run_lockstep(runs: list[LockstepRun], population_cost) -> list[LockstepRun]:
     return runs
 
 
+#: The anchor code's search (natolambert/continuousprediction nn_policy.py @ 1861a6b4, cmaes_opt):
+#: ``cma.CMAEvolutionStrategy(P * [0], 1, {"tolfun": 1}).optimize`` -- full covariance, sigma0 = 1, pycma's
+#: default population (4 + 3 ln P), run to convergence. Uncapped that is about 1e6 iterations per search, so
+#: the search stops at ``maxfevals``, set to our searches' budget (32 x 100 = 3200 rollouts): a stated cap.
+ANCHOR_SEARCH = {"sigma0": 1.0, "tolfun": 1.0, "maxfevals": DEFAULT_POPSIZE * DEFAULT_MAX_ITER}
+
+
 def search_policies(depth: int, seeds, objective: str = DEFAULT_OBJECTIVE, s0s=None, popsize: int | None = None,
                     max_iter: int = DEFAULT_MAX_ITER, sigma0: float | None = None, horizon: int = 250,
                     params: CartPoleParams = CartPoleParams(), s0_scale: float = S0_SCALE,
@@ -230,54 +237,31 @@ def search_policies(depth: int, seeds, objective: str = DEFAULT_OBJECTIVE, s0s=N
     _check_objective(objective)
     if policy not in CARTPOLE_NN_CLASSES:
         raise ValueError(f"unknown NN policy class {policy!r}; allowed: {', '.join(CARTPOLE_NN_CLASSES)}")
-    if policy == "nn_anchor":
-        return _search_anchor(depth, seeds, objective, s0s, popsize, sigma0, horizon, params, s0_scale, cma_options)
     P = n_params(depth)
-    popsize = DEFAULT_POPSIZE if popsize is None else popsize
-    sigma0 = DEFAULT_SIGMA0[depth] if sigma0 is None else sigma0
-    if popsize < 2 or max_iter < 1 or not sigma0 > 0 or horizon < 1:
+    quiet = {"verbose": -9, "verb_log": 0, "verb_disp": 0}
+    if policy == "nn_anchor":
+        sigma0 = ANCHOR_SEARCH["sigma0"] if sigma0 is None else sigma0
+        options = {"tolfun": ANCHOR_SEARCH["tolfun"], "maxfevals": ANCHOR_SEARCH["maxfevals"], **quiet,
+                   **({} if popsize is None else {"popsize": popsize}), **(cma_options or {})}
+    else:
+        popsize = DEFAULT_POPSIZE if popsize is None else popsize
+        sigma0 = DEFAULT_SIGMA0[depth] if sigma0 is None else sigma0
+        options = {"popsize": popsize, "maxiter": max_iter, "CMA_diagonal": True, "CMA_stds": initial_stds(depth),
+                   **quiet, **(cma_options or {})}
+    if (popsize is not None and popsize < 2) or max_iter < 1 or not sigma0 > 0 or horizon < 1:
         raise ValueError(f"need popsize >= 2, max_iter >= 1, sigma0 > 0, horizon >= 1; got popsize={popsize}, "
                          f"max_iter={max_iter}, sigma0={sigma0}, horizon={horizon}")
     seeds = check_seeds(seeds)
     if s0s is not None and len(s0s) != len(seeds):
         raise ValueError(f"s0s has {len(s0s)} states for {len(seeds)} seeds")
-    options = {"popsize": popsize, "maxiter": max_iter, "CMA_diagonal": True, "CMA_stds": initial_stds(depth),
-               "verbose": -9, "verb_log": 0, "verb_disp": 0, **(cma_options or {})}
     runs = []
     for k, seed in enumerate(seeds):
         rng = np.random.default_rng(seed)
         drawn = sample_initial_states(rng, 1, s0_scale)[0]
         s0 = drawn if s0s is None else np.asarray(s0s[k], dtype=float).reshape(4)
         runs.append(LockstepRun.start_from_zero(P, sigma0, options, rng, s0))
-    run_lockstep(runs, lambda pop, starts: population_cost(pop, starts, depth, objective, horizon, params))
+    run_lockstep(runs, lambda pop, starts: population_cost(pop, starts, depth, objective, horizon, params, policy))
     return [SearchResult(r.theta, r.cost, r.es.countiter, r.evals, r.start, depth, objective) for r in runs]
-
-
-#: The anchor code's search (natolambert/continuousprediction nn_policy.py @ 1861a6b4, cmaes_opt):
-#: ``cma.CMAEvolutionStrategy(P * [0], 1, {"tolfun": 1}).optimize`` -- full covariance, sigma0 = 1, pycma's
-#: default population (4 + 3 ln P), run to convergence. Uncapped that is about 1e6 iterations per search, so
-#: the search stops at ``maxfevals``, set to our searches' budget (32 x 100 = 3200 rollouts): a stated cap.
-ANCHOR_SEARCH = {"sigma0": 1.0, "tolfun": 1.0, "maxfevals": DEFAULT_POPSIZE * DEFAULT_MAX_ITER}
-
-
-def _search_anchor(depth, seeds, objective, s0s, popsize, sigma0, horizon, params, s0_scale, cma_options):
-    """:func:`search_policies` for ``policy="nn_anchor"`` (:data:`ANCHOR_SEARCH`); the same seeding."""
-    P = n_params(depth)
-    sigma0 = ANCHOR_SEARCH["sigma0"] if sigma0 is None else sigma0
-    seeds = check_seeds(seeds)
-    if s0s is not None and len(s0s) != len(seeds):
-        raise ValueError(f"s0s has {len(s0s)} states for {len(seeds)} seeds")
-    options = {"tolfun": ANCHOR_SEARCH["tolfun"], "maxfevals": ANCHOR_SEARCH["maxfevals"], "verbose": -9,
-               "verb_log": 0, "verb_disp": 0, **({} if popsize is None else {"popsize": popsize}), **(cma_options or {})}
-    runs = []
-    for k, seed in enumerate(seeds):
-        rng = np.random.default_rng(seed)
-        drawn = sample_initial_states(rng, 1, s0_scale)[0]
-        s0 = drawn if s0s is None else np.asarray(s0s[k], dtype=float).reshape(4)
-        runs.append(LockstepRun.start_from_zero(P, sigma0, options, rng, s0))
-    run_lockstep(runs, lambda pop, starts: population_cost(pop, starts, depth, objective, horizon, params, "nn_anchor"))
-    return [SearchResult(r.theta, r.cost, r.es.countiter, r.evals, r.start, depth, objective) for r in runs]
-
 
 
 def search_policy(depth: int, seed: int, objective: str = DEFAULT_OBJECTIVE, s0=None, popsize: int | None = None,
