@@ -515,6 +515,8 @@ stages:
     - r2_30_rl_agents
     outs:
     - data/r2/pose_agents
+    - reports/tables/r2_fig4_2_reward_terms.csv: {cache: false}
+    - reports/tables/r2_fig4_2_reward_terms.md: {cache: false}
     - reports/tables/r2_rl_learning_curves.csv: {cache: false}
     - reports/tables/r2_rl_learning_curves.md: {cache: false}
     - reports/tables/r2_rl_evaluation_episodes.csv: {cache: false}
@@ -527,6 +529,7 @@ stages:
     - reports/tables/r2_rl_training_timing.md: {cache: false}
     - reports/tables/r2_rl_simulation_timing.csv: {cache: false}
     - reports/tables/r2_rl_simulation_timing.md: {cache: false}
+    - reports/figures/r2_fig4_2_reward_terms.png: {cache: false}
     - reports/figures/r2_rl_learning_curves.png: {cache: false}
     - reports/figures/r2_rl_evaluation.png: {cache: false}
     - reports/figures/r2_fig4_9_ppo_closed_loop.png: {cache: false}
@@ -1446,12 +1449,14 @@ stages:
     - reports/metrics/r2_20_lane_surrogates.json
     - reports/metrics/r2_20_lane_surrogates_headline.json
     - reports/metrics/r2_20_lane_surrogates_timing.json
+    - reports/tables/r2_fig4_2_reward_terms.csv
     - reports/tables/r2_rl_learning_curves.csv
     - reports/tables/r2_rl_evaluation_episodes.csv
     - reports/tables/r2_rl_evaluation.csv
     - reports/tables/r2_rl_closed_loop.csv
     - reports/tables/r2_rl_training_timing.csv
     - reports/tables/r2_rl_simulation_timing.csv
+    - reports/figures/r2_fig4_2_reward_terms.png
     - reports/figures/r2_rl_learning_curves.png
     - reports/figures/r2_rl_evaluation.png
     - reports/figures/r2_fig4_9_ppo_closed_loop.png

@@ -186,9 +186,10 @@ _PRIMARY: tuple[Stage, ...] = (
         notebook="notebooks/r2/30_rl_agents.ipynb",
         inputs=("data/r2/lane_runs", "data/r2/lane_preprocessing.npz"),
         data=("data/r2/pose_agents",),
-        tables=("r2_rl_learning_curves", "r2_rl_evaluation_episodes", "r2_rl_evaluation", "r2_rl_closed_loop"),
+        tables=("r2_fig4_2_reward_terms", "r2_rl_learning_curves", "r2_rl_evaluation_episodes", "r2_rl_evaluation",
+                "r2_rl_closed_loop"),
         timing_tables=("r2_rl_training_timing", "r2_rl_simulation_timing"),
-        figures=("r2_rl_learning_curves", "r2_rl_evaluation", "r2_fig4_9_ppo_closed_loop"),
+        figures=("r2_fig4_2_reward_terms", "r2_rl_learning_curves", "r2_rl_evaluation", "r2_fig4_9_ppo_closed_loop"),
         timed=True,
     ),
     Stage(
