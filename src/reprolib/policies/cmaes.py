@@ -57,6 +57,7 @@ BIAS_STD_FACTOR = 0.2       # initial std of biases relative to weights
 DEFAULT_POPSIZE = 32
 DEFAULT_MAX_ITER = 100
 DEFAULT_SIGMA0 = {0: 1.0, 1: 1.0, 3: 1.0, 5: 0.6}   # per depth; depth 5 saturates its tanh units at 1.0
+QUIET = {"verbose": -9, "verb_log": 0, "verb_disp": 0}   # pycma prints and logs nothing
 
 
 @dataclasses.dataclass(frozen=True)
@@ -238,16 +239,15 @@ def search_policies(depth: int, seeds, objective: str = DEFAULT_OBJECTIVE, s0s=N
     if policy not in CARTPOLE_NN_CLASSES:
         raise ValueError(f"unknown NN policy class {policy!r}; allowed: {', '.join(CARTPOLE_NN_CLASSES)}")
     P = n_params(depth)
-    quiet = {"verbose": -9, "verb_log": 0, "verb_disp": 0}
     if policy == "nn_anchor":
         sigma0 = ANCHOR_SEARCH["sigma0"] if sigma0 is None else sigma0
-        options = {"tolfun": ANCHOR_SEARCH["tolfun"], "maxfevals": ANCHOR_SEARCH["maxfevals"], **quiet,
+        options = {"tolfun": ANCHOR_SEARCH["tolfun"], "maxfevals": ANCHOR_SEARCH["maxfevals"], **QUIET,
                    **({} if popsize is None else {"popsize": popsize}), **(cma_options or {})}
     else:
         popsize = DEFAULT_POPSIZE if popsize is None else popsize
         sigma0 = DEFAULT_SIGMA0[depth] if sigma0 is None else sigma0
         options = {"popsize": popsize, "maxiter": max_iter, "CMA_diagonal": True, "CMA_stds": initial_stds(depth),
-                   **quiet, **(cma_options or {})}
+                   **QUIET, **(cma_options or {})}
     if (popsize is not None and popsize < 2) or max_iter < 1 or not sigma0 > 0 or horizon < 1:
         raise ValueError(f"need popsize >= 2, max_iter >= 1, sigma0 > 0, horizon >= 1; got popsize={popsize}, "
                          f"max_iter={max_iter}, sigma0={sigma0}, horizon={horizon}")

@@ -58,10 +58,10 @@ from ..envs import arm_dynamics
 from ..envs.reacher import (CTRL_COST_WEIGHT, GOAL_RANGE, HORIZON, N_JOINTS, OBS_DIM, RESET_NOISE, ReacherParams,
                             ReacherSim, fingertip_position, observation, reward)
 from ..pipeline.npz import check_schema, write_npz
-from .cmaes import LockstepRun, check_seeds, run_lockstep
+from .cmaes import QUIET, LockstepRun, check_seeds, run_lockstep
 from .nn import DEPTHS, make_policy, n_params
 from .pid import N_PARAMS as PID_PARAMS, PDPolicy, sample_pid_params
-from .trajectories import check_dataset_keys, read_with_scalars, run_chunks, run_seeds
+from .trajectories import check_dataset_keys, read_with_scalars, run_chunks, run_seeds, settles
 
 POLICIES = ("pid", "pid_cos_q", "nn", "nn5")
 NN_ARCH = {"nn": dict(n_inputs=OBS_DIM, width=5, n_outputs=1, activation="relu"),
@@ -174,9 +174,7 @@ def is_settled(q_dot, joints=SETTLE_JOINTS, window: float = SETTLE_WINDOW, tol: 
         raise ValueError(f"joints must be a non-empty subset of 0..4, got {joints}")
     ok = np.isfinite(q_dot).all(axis=(1, 2))
     speed = np.linalg.norm(np.where(np.isfinite(q_dot), q_dot, 0.0)[..., joints], axis=-1)
-    w = max(2, int(round(window * q_dot.shape[1])))
-    peak = speed.max(axis=1)
-    return ok & (speed[:, -w:].max(axis=1) <= tol * np.where(peak > 0, peak, np.inf))
+    return ok & settles(speed, window, tol)
 
 
 # ------------------------------------------------------------------------------------------------- search
@@ -193,7 +191,7 @@ def search_nn_policies(policy: str, depth: int, seeds, popsize: int = DEFAULT_PO
         raise ValueError(f"need popsize >= 2, max_iter >= 1, sigma0 > 0, horizon >= 1; got popsize={popsize}, "
                          f"max_iter={max_iter}, sigma0={sigma0}, horizon={horizon}")
     P = policy_n_params(policy, depth)
-    options = {"popsize": popsize, "maxiter": max_iter, "verbose": -9, "verb_log": 0, "verb_disp": 0}
+    options = {"popsize": popsize, "maxiter": max_iter, **QUIET}
     runs = []
     for seed in check_seeds(seeds):
         rng = np.random.default_rng(seed)
@@ -204,14 +202,13 @@ def search_nn_policies(policy: str, depth: int, seeds, popsize: int = DEFAULT_PO
     def cost(population, starts):
         q0, qd0, goal = split_starts(starts)
         net = make_policy(population, depth, **NN_ARCH[policy])
-        out = arm_dynamics.rollout(lambda obs: net(obs), q0, qd0, goal, horizon, arm=arm, trajectories=False)
+        out = arm_dynamics.rollout(net, q0, qd0, goal, horizon, arm=arm, trajectories=False)
         c = -out.returns
         return np.where(np.isfinite(c), c, UNSTABLE_COST)
 
     run_lockstep(runs, cost)
-    P_empty = np.empty((0, P))
     if not runs:
-        return P_empty, np.empty((0, START_DIM)), np.empty(0)
+        return np.empty((0, P)), np.empty((0, START_DIM)), np.empty(0)
     return np.stack([r.theta for r in runs]), np.stack([r.start for r in runs]), np.array([r.cost for r in runs])
 
 

@@ -214,9 +214,15 @@ def is_asymptotically_stable(states, tol: float = 0.5, about: str = "rest", wind
     dev = safe[..., 1:] if about == "rest" else safe
     with np.errstate(over="ignore", invalid="ignore"):
         norm = np.linalg.norm(dev, axis=-1)
-    w = max(2, int(round(window * states.shape[-2])))
+    return ok & settles(norm, window, tol)
+
+
+def settles(norm, window: float, tol: float) -> np.ndarray:
+    """The relative settling rule shared by the R1 datasets: over the last ``window`` fraction of the
+    steps (at least 2) the deviation norm ``norm (..., T+1)`` never exceeds ``tol`` times its peak."""
+    w = max(2, int(round(window * norm.shape[-1])))
     peak = norm.max(axis=-1)
-    return ok & (norm[..., -w:].max(axis=-1) <= tol * np.where(peak > 0, peak, np.inf))
+    return norm[..., -w:].max(axis=-1) <= tol * np.where(peak > 0, peak, np.inf)
 
 
 def long_run_stable(ds: dict, horizon: int = 5000, tol: float = 0.05, about: str = "rest",
