@@ -55,6 +55,25 @@ def test_run_writes_named_artifacts_with_provenance(tmp_path):
     assert len(run.written) == 6
 
 
+def test_a_published_table_shows_the_paper_and_the_ratio_in_its_markdown(tmp_path):
+    run = Run("notebooks/r1/30_cartpole_models.ipynb", {}, seed=0, root=tmp_path)
+    ours = pd.DataFrame({"depth": [0, 7], "n_params": [31, 211], "eval_set": ["test", "test"], "mse": [1.678, 2.0],
+                         "n_seeds": [3, 3]})
+    run.table(ours, "r1_table2_depth_cartpole", caption="Table 2.", conventions="eq. 21, summed over 250 steps")
+    md = (tmp_path / "reports/tables/r1_table2_depth_cartpole.md").read_text()
+    assert md.startswith("Table 2.\n\nConventions: eq. 21, summed over 250 steps\n\nPaper columns")
+    header, _, first = md.splitlines()[6:9]
+    assert [c.strip() for c in header.strip("|").split("|")] == [
+        "depth", "n_params", "eval_set", "mse (paper)", "mse (ours)", "mse ratio (ours/paper)", "n_seeds"]
+    assert [c.strip() for c in first.strip("|").split("|")] == ["0", "31", "test", "0.839", "1.678", "2", "3"]
+    assert "| 7 " in md and "not yet run" in md   # our extra row, and the paper rows we lack
+    # the CSV stays ours only
+    assert (tmp_path / "reports/tables/r1_table2_depth_cartpole.csv").read_text().splitlines()[0] == \
+        "depth,n_params,eval_set,mse,n_seeds"
+    with pytest.raises(ValueError, match="lacks the paper's columns"):
+        run.table(ours.drop(columns="mse"), "r1_table2_depth_cartpole")
+
+
 def test_metrics_need_headline_keys_that_exist(tmp_path):
     run = Run("notebooks/r1/10_cartpole_lqr.ipynb", {}, seed=0, root=tmp_path)
     with pytest.raises(ValueError, match=r"headline keys \['y'\] must be keys of the metrics; they are: x"):

@@ -113,12 +113,17 @@ def test_paper_beside_ours_aligns_rows_and_keeps_extras():
     paper = pd.DataFrame({"depth": ["0", "1"], "mse": ["0.839", "1.30"]})
     ours = pd.DataFrame({"depth": ["1", "0"], "mse": ["1.1", "0.7"], "n_seeds": ["3", "3"]})
     out = paper_beside_ours(paper, ours, ["depth"], ["mse"])
-    assert list(out.columns) == ["depth", "mse (paper)", "mse (ours)", "n_seeds"]
+    assert list(out.columns) == ["depth", "mse (paper)", "mse (ours)", "mse ratio (ours/paper)", "n_seeds"]
+    assert out["mse ratio (ours/paper)"].tolist() == ["0.834", "0.846"]
     assert out["mse (ours)"].tolist() == ["0.7", "1.1"]
     ours_extra = pd.DataFrame({"depth": ["9", "0", "5"], "mse": ["3", "0.7", "1"]})
     out = paper_beside_ours(pd.DataFrame({"depth": ["5", "0"], "mse": ["1.32", "0.839"]}), ours_extra, ["depth"], ["mse"])
     assert out.depth.tolist() == ["5", "0", "9"]  # paper order, then rows only we have
     assert out["mse (paper)"].tolist() == ["1.32", "0.839", "-"]
+    assert out["mse ratio (ours/paper)"].tolist() == ["0.758", "0.834", "-"]
+    text_only = paper_beside_ours(pd.DataFrame({"k": ["a"], "v": ["3 h 33"]}), pd.DataFrame({"k": ["a"], "v": ["2 h"]}),
+                                  ["k"], ["v"])
+    assert list(text_only.columns) == ["k", "v (paper)", "v (ours)"]   # no ratio where nothing is numeric
     with pytest.raises(ValueError, match="lacks the paper's columns"):
         paper_beside_ours(paper, ours.drop(columns="mse"), ["depth"], ["mse"])
 

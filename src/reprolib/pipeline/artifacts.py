@@ -31,6 +31,7 @@ import yaml
 
 from .atomic import atomic_path
 from .npz import write_npz
+from .paper_values import paper_beside_ours, published_layout
 from .provenance import PROJECT_ROOT, provenance_record
 
 __all__ = ["Run", "atomic_path", "write_json", "write_npz", "write_text"]
@@ -137,14 +138,27 @@ class Run:
         self.written.append(path)
         return path
 
-    def table(self, df: pd.DataFrame, name: str, float_format: str = "%.6g", caption: str = "") -> Path:
-        """Write ``reports/tables/<name>.csv`` and a Markdown twin ``<name>.md`` that opens with the caption."""
+    def table(self, df: pd.DataFrame, name: str, float_format: str = "%.6g", caption: str = "",
+              conventions: str = "") -> Path:
+        """Write ``reports/tables/<name>.csv`` and a Markdown twin ``<name>.md`` that opens with the caption
+        and the ``conventions`` (units, normalisation, what a CI brackets). When ``name`` is a published table
+        (``data/paper_values/<name>.csv``), the Markdown shows the paper's column and ``ours / paper`` beside
+        each of ours (:func:`~reprolib.pipeline.paper_values.paper_beside_ours`); the CSV holds ours only."""
         csv = self.path(f"{TABLES}/{self._named(name)}.csv")
         with atomic_path(csv) as tmp:
             df.to_csv(tmp, index=False, float_format=float_format, lineterminator="\n")
-        table = df.to_markdown(index=False, floatfmt=float_format[1:]) + "\n"
-        write_text(csv.with_suffix(".md"), f"{caption}\n\n{table}" if caption else table)
-        return self.stamp(csv, caption=caption)
+        published = published_layout(PROJECT_ROOT, name)
+        if published:
+            text = df.astype(object).map(lambda v: float_format % v if isinstance(v, (float, np.floating)) else str(v))
+            shown = paper_beside_ours(published["paper"], text, published["keys"], published["metrics"])
+            table = shown.to_markdown(index=False, disable_numparse=True) + "\n"
+        else:
+            table = df.to_markdown(index=False, floatfmt=float_format[1:]) + "\n"
+        head = "\n\n".join(filter(None, (caption, f"Conventions: {conventions}" if conventions else "",
+                                          "Paper columns: the report's published values; ratio = ours / paper."
+                                          if published else "")))
+        write_text(csv.with_suffix(".md"), f"{head}\n\n{table}" if head else table)
+        return self.stamp(csv, caption=caption, **({"conventions": conventions} if conventions else {}))
 
     def figure(self, fig, name: str, caption: str) -> Path:
         """Write ``reports/figures/<name>.png`` (named after the paper figure it reproduces). A figure made
