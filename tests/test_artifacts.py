@@ -46,6 +46,9 @@ def test_run_writes_named_artifacts_with_provenance(tmp_path):
     assert json.loads((tmp_path / "reports/metrics/r1_10_cartpole_lqr_headline.json").read_text()) == {"x": 1.5}
     timing = json.loads((tmp_path / "reports/metrics/r1_10_cartpole_lqr_timing.json").read_text())
     assert timing["train_s"] == 0.25 and timing["stage_wall_s"] >= 0
+    assert timing["cpu_count"] >= 1 and timing["load_avg_1min"] >= 0 and timing["load_avg_15min"] >= 0
+    with pytest.raises(ValueError, match="written by Run.timings itself"):
+        run.timings({"load_avg_1min": 0.0})
     assert np.load(tmp_path / "data/r1/test.npz")["states"].shape == (2, 3)
     prov = json.loads((tmp_path / "reports/tables/r1_test_table.csv.prov.json").read_text())
     assert prov["notebook"] == "notebooks/r1/10_cartpole_lqr.ipynb" and prov["seed"] == 7
@@ -80,7 +83,7 @@ def test_metrics_need_headline_keys_that_exist(tmp_path):
         run.metrics({"x": 1.0}, headline=["y"])
     with pytest.raises(ValueError, match="none given"):
         run.metrics({"x": 1.0}, headline=[])
-    with pytest.raises(ValueError, match="stage_wall_s is written by Run.timings"):
+    with pytest.raises(ValueError, match=r"\[.stage_wall_s.\] are written by Run.timings itself"):
         run.timings({"stage_wall_s": 3.0})
     assert not (tmp_path / "reports").exists()
 

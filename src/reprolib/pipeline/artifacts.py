@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import re
 import time
 from pathlib import Path
@@ -186,11 +187,18 @@ class Run:
 
     def timings(self, values: dict | None = None) -> Path:
         """Write wall-clock measurements to ``reports/metrics/<stage>_timing.json``, with ``stage_wall_s``
-        (seconds since this Run opened) added. Call it last: it is the stage's measured cost."""
+        (seconds since this Run opened) added. Call it last: it is the stage's measured cost. So that a reader
+        can tell a contended measurement from an idle one, the machine's ``cpu_count`` and its load averages
+        (runnable processes over the last 1 and 15 min, ``os.getloadavg``) when the stage ends are added too:
+        a 15-min load above ``cpu_count`` means other jobs shared the cores during the measurement."""
         values = dict(values or {})
-        if "stage_wall_s" in values:
-            raise ValueError("stage_wall_s is written by Run.timings itself")
+        written_here = ("stage_wall_s", "cpu_count", "load_avg_1min", "load_avg_15min")
+        clash = [k for k in written_here if k in values]
+        if clash:
+            raise ValueError(f"{clash} are written by Run.timings itself")
         values["stage_wall_s"] = round(time.perf_counter() - self.started, 3)
+        load1, _, load15 = os.getloadavg()
+        values.update(cpu_count=os.cpu_count(), load_avg_1min=round(load1, 2), load_avg_15min=round(load15, 2))
         return self.stamp(write_json(self.path(f"{METRICS}/{self.name}_timing.json"), values))
 
     def arrays(self, name: str, **arrays) -> Path:
