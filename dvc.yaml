@@ -20,12 +20,14 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r1.py
     - src/reprolib/policies/__init__.py
     - src/reprolib/policies/lqr.py
+    - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     params:
     - r1_10_cartpole_lqr
@@ -56,6 +58,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -65,6 +68,7 @@ stages:
     - src/reprolib/policies/lqr.py
     - src/reprolib/policies/nn.py
     - src/reprolib/policies/trajectories.py
+    - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     params:
     - r1_20_cartpole_trajectories
@@ -105,6 +109,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -114,6 +119,7 @@ stages:
     - src/reprolib/policies/lqr.py
     - src/reprolib/policies/nn.py
     - src/reprolib/policies/trajectories.py
+    - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     - data/r1/trajectories
     params:
@@ -163,6 +169,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/policies/__init__.py
@@ -170,6 +177,7 @@ stages:
     - src/reprolib/policies/lqr.py
     - src/reprolib/policies/nn.py
     - src/reprolib/policies/trajectories.py
+    - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     - reports/tables/r1_table2_depth_cartpole.csv
     params:
@@ -211,6 +219,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/policies/__init__.py
@@ -260,6 +269,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -271,6 +281,7 @@ stages:
     - src/reprolib/policies/pid.py
     - src/reprolib/policies/reacher_trajectories.py
     - src/reprolib/policies/trajectories.py
+    - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     params:
     - r1_60_reacher_trajectories
@@ -314,6 +325,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -325,6 +337,7 @@ stages:
     - src/reprolib/policies/pid.py
     - src/reprolib/policies/reacher_trajectories.py
     - src/reprolib/policies/trajectories.py
+    - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     - data/r1/reacher_trajectories
     params:
@@ -454,8 +467,8 @@ stages:
     - reports/tables/r2_surrogate_fix_timing.md: {cache: false}
     - reports/tables/r2_surrogate_timing.csv: {cache: false}
     - reports/tables/r2_surrogate_timing.md: {cache: false}
-    - reports/tables/r2_table6_1_model_comparison.csv: {cache: false}
-    - reports/tables/r2_table6_1_model_comparison.md: {cache: false}
+    - reports/tables/r2_table6_1_surrogates.csv: {cache: false}
+    - reports/tables/r2_table6_1_surrogates.md: {cache: false}
     - reports/figures/r2_surrogate_cv_heatmap.png: {cache: false}
     - reports/figures/r2_surrogate_training_curves.png: {cache: false}
     - reports/figures/r2_surrogate_error_growth.png: {cache: false}
@@ -630,6 +643,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/rl/__init__.py
@@ -677,6 +691,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -728,6 +743,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -787,6 +803,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -844,6 +861,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -897,6 +915,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -943,6 +962,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -987,6 +1007,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -1038,6 +1059,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -1097,6 +1119,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -1154,6 +1177,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
@@ -1209,6 +1233,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/rl/__init__.py
@@ -1436,7 +1461,7 @@ stages:
     - reports/tables/r2_surrogate_metrics_per_seed_timing.csv
     - reports/tables/r2_surrogate_fix_timing.csv
     - reports/tables/r2_surrogate_timing.csv
-    - reports/tables/r2_table6_1_model_comparison.csv
+    - reports/tables/r2_table6_1_surrogates.csv
     - reports/figures/r2_surrogate_cv_heatmap.png
     - reports/figures/r2_surrogate_training_curves.png
     - reports/figures/r2_surrogate_error_growth.png

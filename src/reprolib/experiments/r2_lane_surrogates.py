@@ -101,7 +101,8 @@ GRAPH = ("gcn", "gat")
 #: puts the paper's Webots beside our PyBullet stand-in
 MODEL_KEYS = {"mlp": "MLP", "cnn": "CNN", "lstm": "LSTM", "gcn": "GNN: GCN", "gat": "GNN: GAT"}
 SIMULATOR_KEY = "WeBots"
-TABLE_6_1 = "r2_table6_1_model_comparison"
+TABLE_6_1 = "r2_table6_1_model_comparison"   # the published table (all models: r2/50 writes it)
+SURROGATE_TABLE_6_1 = "r2_table6_1_surrogates"  # its simulator and surrogate rows, as this stage writes them
 STEP_S = 0.032                          # s, R2's (and the dataset's) control step
 STEPS_180S = 5625                       # 180 s scenario at 32 ms per step
 CLOSED_LOOP_MIN_LANE_ACC = 0.9          # closed loop "yes" needs >= 90 % of robot-steps in the true lane
@@ -738,7 +739,8 @@ def load_models(root: Path | str, names=SURROGATES) -> dict[str, Surrogate]:
 # -- Table 6.1 and metrics --------------------------------------------------------------------------
 def table_6_1(summary: pd.DataFrame, times: pd.DataFrame, sim_ref: dict) -> pd.DataFrame:
     """Table 6.1 rows ``WeBots`` (our PyBullet simulator), MLP, CNN, LSTM, GNN: GCN, GNN: GAT: the paper's columns
-    ``open_loop``, ``closed_loop`` (our verdicts; the simulator's closed loop is the verdict on its perturbed
+    ``open_loop`` (our verdict against constant velocity; the laxer one against standing still is
+    ``open_loop_vs_stand_still``), ``closed_loop`` (our verdicts; the simulator's closed loop is the verdict on its perturbed
     re-run, :func:`simulator_reference`, its open loop the "reference"), ``training_time_min`` (mean over seeds),
     ``simulation_time_s`` (one scenario of ``times``' steps) and our extras."""
     base = summary[summary["variant"] == "baseline"].set_index("surrogate")
@@ -752,7 +754,8 @@ def table_6_1(summary: pd.DataFrame, times: pd.DataFrame, sim_ref: dict) -> pd.D
              "speedup_single": 1.0, "speedup_batched": 1.0, "graph_s": 0.0, "graph_share": 0.0, "timed_steps": int(sim["steps"])}]
     for name in SURROGATES:
         b, tm = base.loc[name], t.loc[MODEL_KEYS[name]]
-        rows.append({"model": MODEL_KEYS[name], "open_loop": b["open_verdict"], "closed_loop": b["closed_verdict"],
+        rows.append({"model": MODEL_KEYS[name], "open_loop": b["open_verdict_vs_constant_velocity"],
+                     "open_loop_vs_stand_still": b["open_verdict"], "closed_loop": b["closed_verdict"],
                      "training_time_min": b["train_s"] / 60.0, "simulation_time_s": tm["single_s"],
                      "open_ade_m": b["open_ade_m"], "open_fde_m": b["open_fde_m"], "closed_ade_m": b["closed_ade_m"],
                      "closed_fde_m": b["closed_fde_m"], "closed_lane_acc": b["closed_lane_acc"],
@@ -760,7 +763,8 @@ def table_6_1(summary: pd.DataFrame, times: pd.DataFrame, sim_ref: dict) -> pd.D
                      "batched_per_scene_s": tm["batched_per_scene_s"], "speedup_single": tm["speedup_single"],
                      "speedup_batched": tm["speedup_batched"], "graph_s": tm["single_graph_s"],
                      "graph_share": tm["graph_share_single"], "timed_steps": int(tm["steps"])})
-    cols = ["model", "open_loop", "closed_loop", "training_time_min", "simulation_time_s", "open_ade_m", "open_fde_m",
+    cols = ["model", "open_loop", "closed_loop", "training_time_min", "simulation_time_s", "open_loop_vs_stand_still",
+            "open_ade_m", "open_fde_m",
             "closed_ade_m", "closed_fde_m", "closed_lane_acc", "closed_heading_err_rad", "n_seeds", "batched_per_scene_s",
             "speedup_single", "speedup_batched", "graph_s", "graph_share", "timed_steps"]
     return pd.DataFrame(rows)[cols]

@@ -140,15 +140,16 @@ class Run:
         return path
 
     def table(self, df: pd.DataFrame, name: str, float_format: str = "%.6g", caption: str = "",
-              conventions: str = "") -> Path:
+              conventions: str = "", paper: str | None = None) -> Path:
         """Write ``reports/tables/<name>.csv`` and a Markdown twin ``<name>.md`` that opens with the caption
-        and the ``conventions`` (units, normalisation, what a CI brackets). When ``name`` is a published table
-        (``data/paper_values/<name>.csv``), the Markdown shows the paper's column and ``ours / paper`` beside
-        each of ours (:func:`~reprolib.pipeline.paper_values.paper_beside_ours`); the CSV holds ours only."""
+        and the ``conventions`` (units, normalisation, what a CI brackets). When ``name`` (or ``paper``, for a
+        table holding part of a published one's rows) is a published table (``data/paper_values/<name>.csv``),
+        the Markdown shows the paper's column and ``ours / paper`` beside each of ours
+        (:func:`~reprolib.pipeline.paper_values.paper_beside_ours`); the CSV holds ours only."""
         csv = self.path(f"{TABLES}/{self._named(name)}.csv")
         with atomic_path(csv) as tmp:
             df.to_csv(tmp, index=False, float_format=float_format, lineterminator="\n")
-        published = published_layout(PROJECT_ROOT, name)
+        published = published_layout(PROJECT_ROOT, paper or name)
         if published:
             text = df.astype(object).map(lambda v: float_format % v if isinstance(v, (float, np.floating)) else str(v))
             shown = paper_beside_ours(published["paper"], text, published["keys"], published["metrics"])

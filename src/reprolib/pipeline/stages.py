@@ -175,7 +175,7 @@ _PRIMARY: tuple[Stage, ...] = (
         tables=("r2_surrogate_cv", "r2_surrogate_cv_summary", "r2_surrogate_metrics_per_seed", "r2_surrogate_open_loop",
                 "r2_surrogate_closed_loop", "r2_surrogate_fix", "r2_error_growth"),
         timing_tables=("r2_surrogate_cv_timing", "r2_surrogate_metrics_per_seed_timing", "r2_surrogate_fix_timing",
-                       "r2_surrogate_timing", "r2_table6_1_model_comparison"),
+                       "r2_surrogate_timing", "r2_table6_1_surrogates"),
         figures=("r2_surrogate_cv_heatmap", "r2_surrogate_training_curves", "r2_surrogate_error_growth",
                  "r2_fig3_3_open_loop_mlp_cnn_lstm", "r2_fig3_4_closed_loop_mlp_cnn_lstm", "r2_fig3_6_open_loop_gat",
                  "r2_fig3_7_closed_loop_gat", "r2_surrogate_fix", "r2_surrogate_timing"),
