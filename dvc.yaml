@@ -623,6 +623,74 @@ stages:
     - reports/metrics/r2_40_imitation_timing.json: {cache: false}
     metrics:
     - reports/metrics/r2_40_imitation_headline.json: {cache: false}
+  r2_50_model_comparison:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r2/50_model_comparison.ipynb
+    deps:
+    - notebooks/r2/50_model_comparison.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/common/__init__.py
+    - src/reprolib/common/run_aggregates.py
+    - src/reprolib/common/torch_training.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r2_lane_dataset.py
+    - src/reprolib/experiments/r2_lane_surrogates.py
+    - src/reprolib/experiments/r2_model_comparison.py
+    - src/reprolib/experiments/r2_pose_agents.py
+    - src/reprolib/lane/__init__.py
+    - src/reprolib/lane/assets/diff_drive_robot.urdf
+    - src/reprolib/lane/baselines.py
+    - src/reprolib/lane/behaviour.py
+    - src/reprolib/lane/dataset.py
+    - src/reprolib/lane/graphs.py
+    - src/reprolib/lane/imitation.py
+    - src/reprolib/lane/metrics.py
+    - src/reprolib/lane/pose_env.py
+    - src/reprolib/lane/pose_reward.py
+    - src/reprolib/lane/rollout.py
+    - src/reprolib/lane/simulator.py
+    - src/reprolib/lane/surrogates.py
+    - src/reprolib/lane/track.py
+    - src/reprolib/lane/training.py
+    - src/reprolib/lane/windows.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    - data/r2/lane_runs
+    - data/r2/lane_preprocessing.npz
+    - data/r2/pose_agents
+    - data/r2/imitation
+    - reports/tables/r2_table6_1_surrogates.csv
+    - reports/metrics/r2_20_lane_surrogates.json
+    - reports/metrics/r2_20_lane_surrogates_timing.json
+    - reports/tables/r2_rl_training_timing.csv
+    - reports/tables/r2_rl_simulation_timing.csv
+    - reports/tables/r2_imitation_training_timing.csv
+    - reports/tables/r2_imitation_simulation_timing.csv
+    params:
+    - r2_50_model_comparison
+    outs:
+    - reports/tables/r2_lanepose_setup.csv: {cache: false}
+    - reports/tables/r2_lanepose_setup.md: {cache: false}
+    - reports/tables/r2_policies_open_loop.csv: {cache: false}
+    - reports/tables/r2_policies_open_loop.md: {cache: false}
+    - reports/tables/r2_policies_closed_loop.csv: {cache: false}
+    - reports/tables/r2_policies_closed_loop.md: {cache: false}
+    - reports/tables/r2_table6_1_model_comparison.csv: {cache: false}
+    - reports/tables/r2_table6_1_model_comparison.md: {cache: false}
+    - reports/figures/r2_table6_1_model_comparison.png: {cache: false}
+    - reports/metrics/r2_50_model_comparison.json: {cache: false}
+    - reports/metrics/r2_50_model_comparison_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r2_50_model_comparison_headline.json: {cache: false}
   r3_10_vehicles:
     cmd: python -m reprolib.pipeline.run_notebook notebooks/r3/10_vehicles.ipynb
     deps:
@@ -1504,6 +1572,14 @@ stages:
     - reports/metrics/r2_40_imitation.json
     - reports/metrics/r2_40_imitation_headline.json
     - reports/metrics/r2_40_imitation_timing.json
+    - reports/tables/r2_lanepose_setup.csv
+    - reports/tables/r2_policies_open_loop.csv
+    - reports/tables/r2_policies_closed_loop.csv
+    - reports/tables/r2_table6_1_model_comparison.csv
+    - reports/figures/r2_table6_1_model_comparison.png
+    - reports/metrics/r2_50_model_comparison.json
+    - reports/metrics/r2_50_model_comparison_headline.json
+    - reports/metrics/r2_50_model_comparison_timing.json
     - reports/tables/r3_sec4_1_car.csv
     - reports/tables/r3_sec4_2_mariner_turn.csv
     - reports/tables/r3_sec4_10_start_draws.csv

@@ -93,6 +93,10 @@ r2_40_imitation:
   timing_steps: 100
   n_boot: 1000
 
+r2_50_model_comparison:
+  closed_loop_steps: 150
+  closed_loop_starts: 1
+
 r3_10_vehicles:
   drive_seconds: 6.0
   n_resets: 50

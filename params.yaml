@@ -160,6 +160,13 @@ r2_40_imitation:
   timing_steps: 5625
   n_boot: 2000
 
+r2_50_model_comparison:
+  seed: 0
+  n_history: 5
+  open_loop_stride: 8        # r2/20's train_stride
+  closed_loop_steps: 2500    # as r2_30 / r2_40
+  closed_loop_starts: 4
+
 r3_10_vehicles:
   seed: 0
   drive_seconds: 15.0

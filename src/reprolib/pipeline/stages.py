@@ -206,6 +206,17 @@ _PRIMARY: tuple[Stage, ...] = (
         timed=True,
     ),
     Stage(
+        "r2_50_model_comparison",
+        notebook="notebooks/r2/50_model_comparison.ipynb",
+        inputs=("data/r2/lane_runs", "data/r2/lane_preprocessing.npz", "data/r2/pose_agents", "data/r2/imitation",
+                "reports/tables/r2_table6_1_surrogates.csv", "reports/metrics/r2_20_lane_surrogates.json",
+                "reports/metrics/r2_20_lane_surrogates_timing.json", "reports/tables/r2_rl_training_timing.csv",
+                "reports/tables/r2_rl_simulation_timing.csv", "reports/tables/r2_imitation_training_timing.csv",
+                "reports/tables/r2_imitation_simulation_timing.csv"),
+        tables=("r2_lanepose_setup", "r2_policies_open_loop", "r2_policies_closed_loop", "r2_table6_1_model_comparison"),
+        figures=("r2_table6_1_model_comparison",),
+    ),
+    Stage(
         "r3_10_vehicles",
         notebook="notebooks/r3/10_vehicles.ipynb",
         tables=("r3_sec4_1_car", "r3_sec4_2_mariner_turn", "r3_sec4_10_start_draws", "r3_table1_a3c_hyperparameters"),
