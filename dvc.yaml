@@ -1357,14 +1357,17 @@ stages:
     - python benchmarks/a3c_workers.py --episodes-per-worker ${benchmarks.a3c_episodes_per_worker} --seed ${benchmarks.seed}
     - python benchmarks/lane_surrogate_speed.py --steps ${benchmarks.lane_steps} --seed ${benchmarks.seed}
     - python benchmarks/reacher_batched_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}
+    - python benchmarks/lane_pose_speed.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}
     deps:
     - benchmarks/cartpole_rollout.py
     - benchmarks/cmaes_population_rollout.py
     - benchmarks/a3c_workers.py
     - benchmarks/lane_surrogate_speed.py
     - benchmarks/reacher_batched_rollout.py
+    - benchmarks/lane_pose_speed.py
     - src/reprolib/__init__.py
     - src/reprolib/common/__init__.py
+    - src/reprolib/common/run_aggregates.py
     - src/reprolib/common/torch_training.py
     - src/reprolib/envs/__init__.py
     - src/reprolib/envs/arm_dynamics.py
@@ -1380,6 +1383,7 @@ stages:
     - src/reprolib/experiments/__init__.py
     - src/reprolib/experiments/r2_lane_dataset.py
     - src/reprolib/experiments/r2_lane_surrogates.py
+    - src/reprolib/experiments/r2_pose_agents.py
     - src/reprolib/experiments/r3_path_following.py
     - src/reprolib/experiments/r3_vehicles.py
     - src/reprolib/lane/__init__.py
@@ -1389,7 +1393,10 @@ stages:
     - src/reprolib/lane/dataset.py
     - src/reprolib/lane/fast_inference.py
     - src/reprolib/lane/graphs.py
+    - src/reprolib/lane/imitation.py
     - src/reprolib/lane/metrics.py
+    - src/reprolib/lane/pose_env.py
+    - src/reprolib/lane/pose_reward.py
     - src/reprolib/lane/rollout.py
     - src/reprolib/lane/simulator.py
     - src/reprolib/lane/surrogates.py
@@ -1416,6 +1423,8 @@ stages:
     - src/reprolib/rl/toy.py
     - data/paper_values
     - data/r2/surrogates
+    - data/r2/lane_runs
+    - data/r2/lane_preprocessing.npz
     params:
     - benchmarks
     outs:
@@ -1427,6 +1436,9 @@ stages:
     - reports/benchmarks/r3_env_step_cost.json: {cache: false}
     - reports/benchmarks/lane_surrogate_speed.json: {cache: false}
     - reports/benchmarks/reacher_batched_rollout.json: {cache: false}
+    - reports/benchmarks/lane_pose_env_steps.json: {cache: false}
+    - reports/benchmarks/lane_pose_ppo_throughput.json: {cache: false}
+    - reports/benchmarks/lane_pose_policy_closed_loop.json: {cache: false}
   report:
     cmd: python -m reprolib.pipeline.report
     deps:
@@ -1718,6 +1730,9 @@ stages:
     - reports/benchmarks/r3_env_step_cost.json
     - reports/benchmarks/lane_surrogate_speed.json
     - reports/benchmarks/reacher_batched_rollout.json
+    - reports/benchmarks/lane_pose_env_steps.json
+    - reports/benchmarks/lane_pose_ppo_throughput.json
+    - reports/benchmarks/lane_pose_policy_closed_loop.json
     outs:
     - reports/README.md: {cache: false}
     - reports/r1.md: {cache: false}

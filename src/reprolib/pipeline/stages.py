@@ -320,10 +320,13 @@ STAGES: tuple[Stage, ...] = _PRIMARY + _R3_VARIANTS + (
             "benchmarks/a3c_workers.py --episodes-per-worker ${benchmarks.a3c_episodes_per_worker} --seed ${benchmarks.seed}",
             "benchmarks/lane_surrogate_speed.py --steps ${benchmarks.lane_steps} --seed ${benchmarks.seed}",
             "benchmarks/reacher_batched_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}",
+            # reads r2_30_rl_agents' n_envs, log_std_init, n_history, episode_length from params.yaml
+            "benchmarks/lane_pose_speed.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}",
         ),
-        inputs=("data/r2/surrogates",),
+        inputs=("data/r2/surrogates", "data/r2/lane_runs", "data/r2/lane_preprocessing.npz"),
         benchmarks=("cartpole_batched_rollout", "cmaes_population_rollout", "r1_dataset_generation", "a3c_workers_car",
-                    "a3c_workers_ship", "r3_env_step_cost", "lane_surrogate_speed", "reacher_batched_rollout"),
+                    "a3c_workers_ship", "r3_env_step_cost", "lane_surrogate_speed", "reacher_batched_rollout",
+                    "lane_pose_env_steps", "lane_pose_ppo_throughput", "lane_pose_policy_closed_loop"),
         timed=True,
     ),
 )
