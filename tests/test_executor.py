@@ -63,6 +63,18 @@ def test_order_kept_with_unequal_durations():
     assert run_tasks(sleep_then_index, specs, backend="serial", progress=False) == list(range(5))
 
 
+def test_seconds_are_each_tasks_wall_time_in_spec_order():
+    specs = [{"i": i, "sleep": d} for i, d in enumerate([0.3, 0.0, 0.15])]
+    for backend in ("serial", "processes"):
+        seconds: list = []
+        run_tasks(sleep_then_index, specs, backend=backend, progress=False, seconds=seconds)
+        assert len(seconds) == 3 and seconds[0] >= 0.3 and seconds[2] >= 0.15 and seconds[1] < 0.15
+    seconds = []
+    with pytest.raises(TaskError):
+        run_tasks(fail_if_asked, [{"i": 0}, {"i": 1, "fail": True}], backend="serial", progress=False, seconds=seconds)
+    assert len(seconds) == 2 and all(s >= 0 for s in seconds)   # failures are timed too
+
+
 def test_cpus_per_task_limits_overlap(monkeypatch):
     n = executor.available_cpus()
     specs = [{"sleep": 0.15}] * 4

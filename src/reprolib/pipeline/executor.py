@@ -39,11 +39,13 @@ import contextlib
 import dataclasses
 import hashlib
 import json
+import math
 import multiprocessing
 import numbers
 import os
 import re
 import sys
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures.process import BrokenProcessPool
@@ -116,12 +118,15 @@ def executor_provenance(backend: str | None = None) -> dict:
 
 
 def run_tasks(fn: Callable[[Any], Any], specs: Sequence, cpus_per_task: int | Callable[[Any], int] = 1,
-              backend: str | None = None, desc: str | None = None, progress: bool = True) -> list:
+              backend: str | None = None, desc: str | None = None, progress: bool = True,
+              seconds: list | None = None) -> list:
     """``[fn(spec) for spec in specs]`` on the chosen backend (module docstring), in spec order.
 
     ``cpus_per_task``: an int >= 1, or a callable spec -> int; with ``processes`` it may not exceed
-    :func:`available_cpus`. ``desc``: the progress bar's label (default: ``fn``'s name).
-    Raises :class:`TaskError` after all tasks have run if any failed.
+    :func:`available_cpus`. ``desc``: the progress bar's label (default: ``fn``'s name). ``seconds``: a list
+    that gets each task's wall seconds (measured around ``fn`` where it ran; NaN for a task that died), in
+    spec order, whether or not tasks failed -- what a stage records so the scaling benchmark can project
+    its critical path. Raises :class:`TaskError` after all tasks have run if any failed.
     """
     if not isinstance(specs, collections.abc.Sequence) or isinstance(specs, (str, bytes, bytearray)):
         raise TypeError(f"specs must be a sequence (a list or tuple) of specs, got {type(specs).__name__}")
@@ -144,6 +149,8 @@ def run_tasks(fn: Callable[[Any], Any], specs: Sequence, cpus_per_task: int | Ca
     outcomes: list = [None] * len(specs)
     with tqdm(total=len(specs), desc=desc or getattr(fn, "__name__", "tasks"), disable=not progress) as bar:
         run(fn, specs, needs, outcomes, bar)
+    if seconds is not None:
+        seconds.extend(o[-1] for o in outcomes)
     return _collect(specs, outcomes)
 
 
@@ -183,16 +190,18 @@ def _cpus_of(cpus_per_task, spec, index: int) -> int:
 
 def _invoke(fn, spec):
     """Run one task where it is executed; its failure comes back as text (exceptions may not pickle)."""
+    start = time.perf_counter()
     try:
-        return True, fn(spec)
+        value = fn(spec)
+        return True, value, time.perf_counter() - start
     except (Exception, SystemExit) as exc:  # noqa: BLE001 -- any task failure is reported, not raised here
-        return False, f"{type(exc).__name__}: {exc}", traceback.format_exc()
+        return False, f"{type(exc).__name__}: {exc}", traceback.format_exc(), time.perf_counter() - start
 
 
 def _failure(exc: BaseException, what: str | None = None) -> tuple:
     """An outcome for a task that failed outside ``_invoke`` (a dead worker, an unpicklable spec)."""
     summary = f"{type(exc).__name__}: {exc}" if what is None else f"{what} ({type(exc).__name__}: {exc})"
-    return False, summary, "".join(traceback.format_exception(exc))
+    return False, summary, "".join(traceback.format_exception(exc)), math.nan
 
 
 def _run_serial(fn, specs, needs, outcomes, bar):
@@ -275,7 +284,7 @@ def _collect(specs, outcomes) -> list:
         if ok:
             results.append(rest[0])
             continue
-        summary, tb = rest
+        summary, tb, _ = rest
         results.append(None)
         failures[i] = tb
         if len(named) < _MAX_NAMED_FAILURES:
