@@ -218,6 +218,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py

@@ -36,7 +36,6 @@ r1_50_cartpole_ablation:
   anchor_epochs: 2
   nn_anchor_maxfevals: 800
   n_boot: 1000
-  n_workers: 1
 
 r1_60_reacher_trajectories:
   n_train: 3

@@ -48,7 +48,7 @@ r1_40_cartpole_more_data:
 # timings of one model per recipe, both measured here at load ~2.5 on the 2 cores: a gradient step costs ~3.3 ms at
 # batch 256 and ~2 ms at batch 32. Per model: today's recipe 2940 steps (~10 s), all pairs 5880 (~20 s), 1000
 # trajectories 29310 (~100 s), the anchor recipe 62500 (~125 s); 21 models (7 data x recipe pairs x 3 seeds) take
-# ~1200 s to train, new LQR datasets ~1 min, evaluations ~2 min: ~25 min in one process, ~15 min with n_workers 2
+# ~1200 s to train, new LQR datasets ~1 min, evaluations ~2 min: ~25 min in one process, ~15 min on 2 cores (executor tasks)
 # (about twice that if the cores are shared). Not resumable; within the 60-minute budget.
 r1_50_cartpole_ablation:
   seed: 0
@@ -62,7 +62,6 @@ r1_50_cartpole_ablation:
   anchor_samples: 40000    # its max_size 50000 x split 0.8
   nn_anchor_maxfevals: 3200  # anchor-style NN searches: our searches' budget (32 x 100) as the stated cap
   n_boot: 10000
-  n_workers: 2
 
 r1_60_reacher_trajectories:
   seed: 0

@@ -47,16 +47,15 @@ search, :data:`NN_SEARCH_COST`), same sizes, seeds stream 2 and 100 s stability 
 recipe. Measured: the NN names of Tables 2-3 for these depths (:data:`NN_MEASURED`); the depth trend over the
 three depths; the rest carried over from r1/30.
 
-Cost at paper scale: about 25 min in one process, 15 min with ``n_workers=2`` (estimate in ``params.yaml``).
+Cost at paper scale: about 25 min in one process, 15 min on two (the model fits are executor tasks,
+:mod:`reprolib.pipeline.executor`; estimate in ``params.yaml``).
 """
 from __future__ import annotations
 
-import concurrent.futures
 import dataclasses
 import inspect
 import json
 import math
-import multiprocessing
 import re
 import time
 from pathlib import Path
@@ -71,6 +70,7 @@ from tqdm.auto import tqdm
 from ..analysis.prediction_metrics import STATE_DIM, bootstrap_ci, fit_minmax, zeros_baseline
 from ..envs.cartpole import CartPoleEnv, CartPoleParams, linearize, rollout
 from ..models.trajectory import TrajectoryConfig, predict, train_trajectory, training_samples
+from ..pipeline.executor import run_tasks
 from ..pipeline.params import notebook_params
 from ..pipeline.provenance import PROJECT_ROOT
 from ..policies import cmaes
@@ -148,7 +148,6 @@ class CartpoleAblationParams:
     anchor_samples: PositiveInt = 40_000      # its max_size 50000 x split 0.8
     n_boot: PositiveInt = 1000          # bootstrap resamples of every CI over the model seeds
     nn_anchor_maxfevals: PositiveInt = 800   # rollouts per anchor-style NN search (paper profile: 3200, our budget)
-    n_workers: PositiveInt = 1          # processes training models in parallel (results do not depend on it)
     output_root: str = "scratch"        # where r1/20 and r1/30 wrote; "." in the DVC stage
 
 
@@ -373,8 +372,7 @@ def eval_names(v: Variant) -> tuple[str, str, str]:
 
 def run_models(params: CartpoleAblationParams, train_sets: dict, test_sets: dict, progress: bool = True) -> dict:
     """Train every (training set, recipe) the variants need once per model seed and evaluate it on what the
-    variants sharing it read. Returns ``{model_key: [fit_and_evaluate result per seed]}``; results do not
-    depend on ``n_workers`` (each model is seeded and single-threaded)."""
+    variants sharing it read. Returns ``{model_key: [fit_and_evaluate result per seed]}`` (:func:`fit_all`)."""
     configs = recipes(params)
     seeds = [params.seed + k for k in range(params.n_seeds)]
     evals: dict[tuple, dict] = {}
@@ -385,26 +383,22 @@ def run_models(params: CartpoleAblationParams, train_sets: dict, test_sets: dict
         e[zero] = (test_sets[v.test], v.zero_in)
     args = {(key, seed): (train_sets[key[0]], configs[key[1]], seed, evals[key], fit_minmax(train_sets[key[0]]["states"]))
             for key in evals for seed in seeds}
-    results = fit_all(args, params.n_workers, "ablation models", progress)
+    results = fit_all(args, "ablation models", progress)
     return {key: [results[(key, seed)] for seed in seeds] for key in evals}
 
 
-def fit_all(args: dict, n_workers: int, desc: str, progress: bool = True) -> dict:
-    """``{job: fit_and_evaluate(*args[job])}``, in ``n_workers`` processes (1: in-process), with a tqdm bar."""
-    results = {}
-    with tqdm(total=len(args), desc=desc, disable=not progress) as bar:
-        if n_workers == 1:
-            for job, a in args.items():
-                results[job] = fit_and_evaluate(*a)
-                bar.update()
-        else:
-            context = multiprocessing.get_context("spawn")
-            with concurrent.futures.ProcessPoolExecutor(n_workers, mp_context=context) as pool:
-                futures = {pool.submit(fit_and_evaluate, *a): job for job, a in args.items()}
-                for future in concurrent.futures.as_completed(futures):
-                    results[futures[future]] = future.result()
-                    bar.update()
-    return results
+def _fit_job(args: tuple) -> dict:
+    """One executor task: :func:`fit_and_evaluate` on its argument tuple (top level, so workers can import it)."""
+    return fit_and_evaluate(*args)
+
+
+def fit_all(args: dict, desc: str, progress: bool = True) -> dict:
+    """``{job: fit_and_evaluate(*args[job])}``, each job one task of :func:`reprolib.pipeline.executor.run_tasks`
+    (the backend of ``$REPROLIB_EXECUTOR``; every model is seeded and single-threaded, so the results do not
+    depend on the backend or the pool size)."""
+    jobs = list(args)
+    results = run_tasks(_fit_job, [args[j] for j in jobs], cpus_per_task=1, desc=desc, progress=progress)
+    return dict(zip(jobs, results))
 
 
 def run_nn_anchor_models(params: CartpoleAblationParams, sets: dict, progress: bool = True) -> dict:
@@ -416,7 +410,7 @@ def run_nn_anchor_models(params: CartpoleAblationParams, sets: dict, progress: b
                                                        "zero_raw": (sets[d]["test"], "raw")},
                         fit_minmax(sets[d]["train"]["states"]))
             for d in sets for seed in seeds}
-    results = fit_all(args, params.n_workers, "anchor-style NN models", progress)
+    results = fit_all(args, "anchor-style NN models", progress)
     return {d: [results[(d, seed)] for seed in seeds] for d in sets}
 
 

@@ -49,6 +49,7 @@ from .r2_lane_surrogates import (
     OPEN_LOOP_MAX_SKILL,
     SURROGATE_TABLE_6_1,
     SURROGATES,
+    TABLE_6_1,  # noqa: F401 -- the published table's name, written by this stage (the notebook reads it here)
     load_dataset,
     open_loop_verdict,
 )
