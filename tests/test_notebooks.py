@@ -67,3 +67,31 @@ def test_first_cell_names_the_notebooks_that_must_run_before(notebook):
     assert nb["cells"][0]["cell_type"] == "markdown" and "**Run first**" in first
     for needed in prerequisites(stage_of_notebook(notebook)):
         assert needed in first, f"{notebook}'s first cell must say that {needed} runs before it"
+
+
+@pytest.mark.parametrize("notebook", NOTEBOOKS)
+def test_every_module_attribute_a_notebook_reads_exists(notebook):
+    """``from reprolib... import X as name`` then ``name.attr``: each attr exists (a fast check of what only the
+    quick pipeline would otherwise find, e.g. an import a linter dropped from the module)."""
+    import importlib
+
+    nb = nbformat.read(ROOT / notebook, as_version=4)
+    source = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+    tree = ast.parse(source)
+    modules = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("reprolib"):
+            for alias in node.names:
+                full = f"{node.module}.{alias.name}"
+                try:
+                    modules[alias.asname or alias.name] = importlib.import_module(full)
+                except ModuleNotFoundError:
+                    continue        # a function or class, not a module
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.startswith("reprolib"):
+                    modules[alias.asname or alias.name] = importlib.import_module(alias.name)
+    missing = [f"{n.value.id}.{n.attr}" for n in ast.walk(tree)
+               if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name) and n.value.id in modules
+               and not hasattr(modules[n.value.id], n.attr)]
+    assert not missing, f"{notebook} reads attributes its modules lack: {sorted(set(missing))}"
