@@ -60,7 +60,8 @@ def test_fast_equals_plain_single_and_batched(name, trace, scaler):
 
 
 @pytest.mark.parametrize("name,kwargs", [("cnn", {"kernel": 4, "channels": 8}), ("cnn", {"kernel": 1}),
-                                         ("lstm", {"num_layers": 2, "hidden": 16}), ("gcn", {"max_neighbours": 2}),
+                                         ("lstm", {"num_layers": 2, "hidden": 16}),
+                                         ("lstm_matrix", {"num_layers": 2, "hidden": 16}), ("gcn", {"max_neighbours": 2}),
                                          ("gat", {"max_neighbours": 3, "heads": 3, "hidden": 8})])
 def test_fast_equals_plain_other_sizes(name, kwargs, scaler):
     plain = model(name, scaler, seed=3, **kwargs)
@@ -143,6 +144,8 @@ def test_forward_macs_hand_counts(scaler):
     assert forward_macs(cnn) == N * 3 * (8 * 4 + 4 * 4) + 80 * 6 + 6 * 180 == 4440
     lstm = model("lstm", scaler, hidden=3)                      # 2 steps x 4 gates x 3 x (4 in + 3 hidden), head 3 -> 9
     assert forward_macs(lstm) == N * (2 * 4 * 3 * (4 + 3) + 3 * out) == 3900
+    lstm_m = model("lstm_matrix", scaler, hidden=3)             # per scene: 2 steps x 4 gates x 3 x (80 in + 3), 3 -> 180
+    assert forward_macs(lstm_m) == 2 * 4 * 3 * (N * 4 + 3) + 3 * N * out == 2532
     gcn = model("gcn", scaler, hidden=2)                        # x W (8 -> 2), A x W (20 x 20 x 2), twice; fc 2-2-9
     assert forward_macs(gcn) == N * (8 * 2 + N * 2) + N * (2 * 2 + N * 2) + N * (2 * 2 + 2 * 9) == 2440
     gat = model("gat", scaler, hidden=2, heads=2)               # + 2 attention dots per head and node

@@ -21,7 +21,8 @@ The rewrites (measured causes: the review in issue 13)
   projection, ``h @ W_hh`` added in place, gates in place; the first step starts from ``h = c = 0``, so its
   recurrent product and ``f * c`` (exact zeros) are skipped; gate columns are reordered ``i, f, o, g`` at
   build time so one ``sigmoid`` covers three gates (in place: at 100 scenes a gate array is ~2 MB, and a
-  fresh one per op cost more than oneDNN's fused cell). Then trace + freeze.
+  fresh one per op cost more than oneDNN's fused cell). Then trace + freeze. ``lstm_matrix`` is the same cell
+  on the per-scene sequence of flattened 20-robot matrices (``(B, n, N*F)``), its head giving ``N*m*3``.
 - ``gcn``: the self-looped, symmetrically normalised adjacency ``D^-1/2 (A + I) D^-1/2`` is built ONCE per
   forward (PyG's ``DenseGCNConv`` rebuilds it per layer), each layer is ``baddbmm(bias, A_hat, z @ W)``.
 - ``gat``: per layer ONE matmul gives the projected features and both attention logits (the weight is
@@ -66,17 +67,18 @@ import torch.nn.functional as F
 from torch import nn
 
 from .graphs import radius_adjacency
-from .surrogates import (CNNSurrogate, GATSurrogate, GCNSurrogate, LSTMSurrogate, MLPSurrogate, SURROGATES,
-                         Surrogate)
+from .surrogates import (CNNSurrogate, GATSurrogate, GCNSurrogate, LSTMMatrixSurrogate, LSTMSurrogate, MLPSurrogate,
+                         SURROGATES, Surrogate)
 
 #: the model kinds :func:`fast_surrogate` and :func:`forward_macs` accept (those of :data:`SURROGATES`)
 FAST_KINDS = SURROGATES
-_KINDS = {MLPSurrogate: "mlp", CNNSurrogate: "cnn", LSTMSurrogate: "lstm", GCNSurrogate: "gcn", GATSurrogate: "gat"}
+_KINDS = {MLPSurrogate: "mlp", CNNSurrogate: "cnn", LSTMSurrogate: "lstm", LSTMMatrixSurrogate: "lstm_matrix",
+          GCNSurrogate: "gcn", GATSurrogate: "gat"}
 _MAX_TRACED_SHAPES = 8
 
 
 def surrogate_kind(model) -> str:
-    """``"mlp"``, ``"cnn"``, ``"lstm"``, ``"gcn"`` or ``"gat"`` for a surrogate of exactly that class (a
+    """``"mlp"``, ``"cnn"``, ``"lstm"``, ``"lstm_matrix"``, ``"gcn"`` or ``"gat"`` for a surrogate of exactly that class (a
     :class:`FastSurrogate` gives its source's kind); TypeError naming the allowed kinds otherwise."""
     if isinstance(model, FastSurrogate):
         return model.kind
@@ -158,8 +160,9 @@ class _CNNNet(nn.Module):
 
 
 class _LSTMNet(nn.Module):
-    def __init__(self, model: LSTMSurrogate):
+    def __init__(self, model: LSTMSurrogate | LSTMMatrixSurrogate):
         super().__init__()
+        self.per_scene = isinstance(model, LSTMMatrixSurrogate)     # one sequence of N*F features per scene
         lstm = model.lstm
         if lstm.bidirectional or lstm.proj_size or not lstm.batch_first:
             raise ValueError("fast LSTM needs a unidirectional, batch-first LSTM without projections")
@@ -182,7 +185,7 @@ class _LSTMNet(nn.Module):
     def forward(self, x):                                   # x: (B, N, n, F)
         B, N, n = x.shape[0], x.shape[1], x.shape[2]
         H = self.H
-        seq = x.reshape(B * N, n, -1)
+        seq = x.transpose(1, 2).reshape(B, n, -1) if self.per_scene else x.reshape(B * N, n, -1)
         h = c = seq                                         # placeholders for the tracer; set at t = 0
         for layer in range(self.layers):
             wih, whh, b = getattr(self, f"wih{layer}"), getattr(self, f"whh{layer}"), getattr(self, f"b{layer}")
@@ -280,7 +283,7 @@ class _GATNet(_GraphHead):
         return self.head(z, x, B, N)
 
 
-_NETS = {"mlp": _MLPNet, "cnn": _CNNNet, "lstm": _LSTMNet, "gcn": _GCNNet, "gat": _GATNet}
+_NETS = {"mlp": _MLPNet, "cnn": _CNNNet, "lstm": _LSTMNet, "lstm_matrix": _LSTMNet, "gcn": _GCNNet, "gat": _GATNet}
 
 
 class _Graph(nn.Module):
@@ -429,7 +432,7 @@ class FastSurrogate(Surrogate):
 def fast_surrogate(model: Surrogate, trace: bool = True) -> FastSurrogate:
     """The exact inference-only rewrite of a trained surrogate (module docstring): same weights (copied
     now), same ``forward`` signature and outputs. ``trace=False`` keeps the rewritten network eager (no
-    ``torch.jit``). TypeError naming the allowed kinds for anything but the five surrogates."""
+    ``torch.jit``). TypeError naming the allowed kinds for anything but the surrogates of :data:`FAST_KINDS`."""
     return FastSurrogate(model, trace=trace)
 
 
@@ -449,6 +452,12 @@ def forward_macs(model, n_robots: int | None = None) -> int:
     if kind == "cnn":
         convs = sum(N * c.kernel_size[0] * c.in_channels * c.out_channels for c in src.conv if isinstance(c, nn.Conv1d))
         return convs + sum(m.in_features * m.out_features for m in src.fc if isinstance(m, nn.Linear))
+    if kind == "lstm_matrix":                                          # one sequence of N*F features per scene
+        lstm, total, f_in = src.lstm, 0, N * src.n_features
+        for _ in range(lstm.num_layers):
+            total += src.n_past * 4 * lstm.hidden_size * (f_in + lstm.hidden_size)
+            f_in = lstm.hidden_size
+        return total + src.head.in_features * src.head.out_features
     fc = N * sum(m.in_features * m.out_features for m in src.fc if isinstance(m, nn.Linear)) if kind != "lstm" else 0
     if kind == "lstm":
         lstm, total, f_in = src.lstm, 0, src.n_features

@@ -21,7 +21,11 @@ Architectures (hidden sizes are constructor arguments; defaults in brackets)
   kernels mix robots with neighbouring *indices*; the fully connected layers see every robot. Needs
   exactly ``n_robots`` robots.
 - ``lstm``: per robot, an ``LSTM(F, hidden)`` over its n past poses (oldest first), the last hidden
-  state through a linear head to ``m*3`` [64]; N-agnostic.
+  state through a linear head to ``m*3`` [64]; N-agnostic. Never sees the other robots (an extra row).
+- ``lstm_matrix``: R2 section 3.2's reading of its LSTM: per scene, the input of time step ``k`` (of the n
+  past steps, oldest first) is the **20-robot matrix** of that step flattened, ``N*F`` features (robots in
+  index order), one ``LSTM(N*F, hidden)`` over the n steps, its last hidden state through a linear head to
+  ``N*m*3`` (R2's "20 x 3 x m" output) [256]. Every output sees every robot. Needs exactly ``n_robots``.
 - ``gcn``: two GCN layers (``n*F -> hidden -> hidden``, ReLU) and two fully connected layers
   (``hidden -> hidden -> m*3``, ReLU between) [64]; N-agnostic.
 - ``gat``: two GAT layers with 2 heads each, concatenated (``n*F -> 2*hidden -> 2*hidden``, ReLU), and
@@ -48,7 +52,9 @@ from torch import nn
 from .graphs import radius_adjacency
 from .windows import N_FEATURES, Scaler, pose_features
 
-SURROGATES = ("mlp", "cnn", "lstm", "gcn", "gat")
+#: the architectures of R2 chapter 3 (and the per-robot LSTM); the declared extensions beyond R2 live in
+#: :mod:`reprolib.lane.extensions` (:data:`ALL_SURROGATES` lists both)
+SURROGATES = ("mlp", "cnn", "lstm", "lstm_matrix", "gcn", "gat")
 DEFAULT_RADIUS = 0.5   # m
 
 
@@ -162,6 +168,25 @@ class LSTMSurrogate(Surrogate):
         return self.head(h_n[-1]).reshape(B, N, self.n_future, 3)
 
 
+class LSTMMatrixSurrogate(Surrogate):
+    """Per-scene LSTM over the n past 20-robot matrices (module docstring, R2 section 3.2's reading)."""
+
+    fixed_robots = True
+
+    def __init__(self, n_past, n_future, n_robots, *, scaler, hidden: int = 256, num_layers: int = 1):
+        super().__init__(n_past, n_future, n_robots, scaler)
+        h = _check_count("hidden", hidden)
+        self.lstm = nn.LSTM(n_robots * self.n_features, h, num_layers=_check_count("num_layers", num_layers),
+                            batch_first=True)
+        self.head = nn.Linear(h, n_robots * n_future * 3)
+
+    def forward(self, history):
+        B, N = self.check_history(history)
+        seq = history.transpose(1, 2).reshape(B, self.n_past, N * self.n_features)    # step k: all robots
+        _, (h_n, _) = self.lstm(seq)
+        return self.head(h_n[-1]).reshape(B, N, self.n_future, 3)
+
+
 class _GraphSurrogate(Surrogate):
     """Shared part of the GNNs: the per-forward radius graph and its timer."""
 
@@ -223,16 +248,36 @@ class GATSurrogate(_GraphSurrogate):
         self.fc = nn.Sequential(nn.Linear(h * k, h), nn.ReLU(), nn.Linear(h, n_future * 3))
 
 
-_CLASSES = {"mlp": MLPSurrogate, "cnn": CNNSurrogate, "lstm": LSTMSurrogate, "gcn": GCNSurrogate,
-            "gat": GATSurrogate}
+_CLASSES = {"mlp": MLPSurrogate, "cnn": CNNSurrogate, "lstm": LSTMSurrogate, "lstm_matrix": LSTMMatrixSurrogate,
+            "gcn": GCNSurrogate, "gat": GATSurrogate}
+
+
+def _all_classes() -> dict:
+    from .extensions import EXTENSION_CLASSES   # here: extensions builds on this module
+    return {**_CLASSES, **EXTENSION_CLASSES}
+
+
+def all_surrogates() -> tuple[str, ...]:
+    """Every name :func:`make_surrogate` builds: :data:`SURROGATES`, then the extensions."""
+    return tuple(_all_classes())
+
+
+def surrogate_name(model: Surrogate) -> str:
+    """The :func:`make_surrogate` name of a model of exactly one of its classes (TypeError otherwise)."""
+    for name, cls in _all_classes().items():
+        if type(model) is cls:
+            return name
+    raise TypeError(f"{type(model).__name__} is not one of the surrogates {', '.join(all_surrogates())}")
 
 
 def make_surrogate(name: str, n_past: int, n_future: int, n_robots: int, *, scaler: Scaler, seed: int = 0,
                    **kwargs) -> Surrogate:
-    """Build surrogate ``name`` (one of :data:`SURROGATES`) with its weights initialised from ``seed``
-    (torch's global RNG is left as it was); ``kwargs`` go to the class (hidden sizes, GNN ``radius``)."""
-    if name not in _CLASSES:
-        raise ValueError(f"unknown surrogate {name!r}; allowed: {', '.join(SURROGATES)}")
+    """Build surrogate ``name`` (one of :data:`SURROGATES` or the extensions of :mod:`reprolib.lane.extensions`)
+    with its weights initialised from ``seed`` (torch's global RNG is left as it was); ``kwargs`` go to the class
+    (hidden sizes, GNN ``radius``, the extensions' ``k``)."""
+    classes = _all_classes()
+    if name not in classes:
+        raise ValueError(f"unknown surrogate {name!r}; allowed: {', '.join(classes)}")
     from reprolib.common.torch_training import seeded_torch
     with seeded_torch(seed, None):
-        return _CLASSES[name](n_past, n_future, n_robots, scaler=scaler, **kwargs)
+        return classes[name](n_past, n_future, n_robots, scaler=scaler, **kwargs)
