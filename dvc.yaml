@@ -422,6 +422,7 @@ stages:
     - src/reprolib/lane/baselines.py
     - src/reprolib/lane/behaviour.py
     - src/reprolib/lane/dataset.py
+    - src/reprolib/lane/extensions.py
     - src/reprolib/lane/graphs.py
     - src/reprolib/lane/metrics.py
     - src/reprolib/lane/rollout.py
@@ -451,10 +452,14 @@ stages:
     - reports/tables/r2_surrogate_cv_summary.md: {cache: false}
     - reports/tables/r2_surrogate_metrics_per_seed.csv: {cache: false}
     - reports/tables/r2_surrogate_metrics_per_seed.md: {cache: false}
+    - reports/tables/r2_surrogate_training.csv: {cache: false}
+    - reports/tables/r2_surrogate_training.md: {cache: false}
     - reports/tables/r2_surrogate_open_loop.csv: {cache: false}
     - reports/tables/r2_surrogate_open_loop.md: {cache: false}
     - reports/tables/r2_surrogate_closed_loop.csv: {cache: false}
     - reports/tables/r2_surrogate_closed_loop.md: {cache: false}
+    - reports/tables/r2_surrogate_extensions.csv: {cache: false}
+    - reports/tables/r2_surrogate_extensions.md: {cache: false}
     - reports/tables/r2_surrogate_fix.csv: {cache: false}
     - reports/tables/r2_surrogate_fix.md: {cache: false}
     - reports/tables/r2_error_growth.csv: {cache: false}
@@ -463,6 +468,8 @@ stages:
     - reports/tables/r2_surrogate_cv_timing.md: {cache: false}
     - reports/tables/r2_surrogate_metrics_per_seed_timing.csv: {cache: false}
     - reports/tables/r2_surrogate_metrics_per_seed_timing.md: {cache: false}
+    - reports/tables/r2_surrogate_training_timing.csv: {cache: false}
+    - reports/tables/r2_surrogate_training_timing.md: {cache: false}
     - reports/tables/r2_surrogate_fix_timing.csv: {cache: false}
     - reports/tables/r2_surrogate_fix_timing.md: {cache: false}
     - reports/tables/r2_surrogate_timing.csv: {cache: false}
@@ -472,11 +479,13 @@ stages:
     - reports/figures/r2_surrogate_cv_heatmap.png: {cache: false}
     - reports/figures/r2_surrogate_training_curves.png: {cache: false}
     - reports/figures/r2_surrogate_error_growth.png: {cache: false}
+    - reports/figures/r2_surrogate_extensions.png: {cache: false}
     - reports/figures/r2_fig3_3_open_loop_mlp_cnn_lstm.png: {cache: false}
     - reports/figures/r2_fig3_4_closed_loop_mlp_cnn_lstm.png: {cache: false}
     - reports/figures/r2_fig3_6_open_loop_gat.png: {cache: false}
     - reports/figures/r2_fig3_7_closed_loop_gat.png: {cache: false}
     - reports/figures/r2_surrogate_fix.png: {cache: false}
+    - reports/figures/r2_surrogate_fix_error_growth.png: {cache: false}
     - reports/figures/r2_surrogate_timing.png: {cache: false}
     - reports/metrics/r2_20_lane_surrogates.json: {cache: false}
     - reports/metrics/r2_20_lane_surrogates_timing.json: {cache: false}
@@ -502,6 +511,7 @@ stages:
     - src/reprolib/lane/baselines.py
     - src/reprolib/lane/behaviour.py
     - src/reprolib/lane/dataset.py
+    - src/reprolib/lane/extensions.py
     - src/reprolib/lane/graphs.py
     - src/reprolib/lane/imitation.py
     - src/reprolib/lane/metrics.py
@@ -570,6 +580,7 @@ stages:
     - src/reprolib/lane/baselines.py
     - src/reprolib/lane/behaviour.py
     - src/reprolib/lane/dataset.py
+    - src/reprolib/lane/extensions.py
     - src/reprolib/lane/graphs.py
     - src/reprolib/lane/imitation.py
     - src/reprolib/lane/metrics.py
@@ -644,6 +655,7 @@ stages:
     - src/reprolib/lane/baselines.py
     - src/reprolib/lane/behaviour.py
     - src/reprolib/lane/dataset.py
+    - src/reprolib/lane/extensions.py
     - src/reprolib/lane/graphs.py
     - src/reprolib/lane/imitation.py
     - src/reprolib/lane/metrics.py
@@ -1391,6 +1403,7 @@ stages:
     - src/reprolib/lane/baselines.py
     - src/reprolib/lane/behaviour.py
     - src/reprolib/lane/dataset.py
+    - src/reprolib/lane/extensions.py
     - src/reprolib/lane/fast_inference.py
     - src/reprolib/lane/graphs.py
     - src/reprolib/lane/imitation.py
@@ -1533,23 +1546,28 @@ stages:
     - reports/tables/r2_surrogate_cv.csv
     - reports/tables/r2_surrogate_cv_summary.csv
     - reports/tables/r2_surrogate_metrics_per_seed.csv
+    - reports/tables/r2_surrogate_training.csv
     - reports/tables/r2_surrogate_open_loop.csv
     - reports/tables/r2_surrogate_closed_loop.csv
+    - reports/tables/r2_surrogate_extensions.csv
     - reports/tables/r2_surrogate_fix.csv
     - reports/tables/r2_error_growth.csv
     - reports/tables/r2_surrogate_cv_timing.csv
     - reports/tables/r2_surrogate_metrics_per_seed_timing.csv
+    - reports/tables/r2_surrogate_training_timing.csv
     - reports/tables/r2_surrogate_fix_timing.csv
     - reports/tables/r2_surrogate_timing.csv
     - reports/tables/r2_table6_1_surrogates.csv
     - reports/figures/r2_surrogate_cv_heatmap.png
     - reports/figures/r2_surrogate_training_curves.png
     - reports/figures/r2_surrogate_error_growth.png
+    - reports/figures/r2_surrogate_extensions.png
     - reports/figures/r2_fig3_3_open_loop_mlp_cnn_lstm.png
     - reports/figures/r2_fig3_4_closed_loop_mlp_cnn_lstm.png
     - reports/figures/r2_fig3_6_open_loop_gat.png
     - reports/figures/r2_fig3_7_closed_loop_gat.png
     - reports/figures/r2_surrogate_fix.png
+    - reports/figures/r2_surrogate_fix_error_growth.png
     - reports/figures/r2_surrogate_timing.png
     - reports/metrics/r2_20_lane_surrogates.json
     - reports/metrics/r2_20_lane_surrogates_headline.json

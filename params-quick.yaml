@@ -56,6 +56,10 @@ r2_10_lane_dataset:
 r2_20_lane_surrogates:
   n_seeds: 1
   epochs: 2
+  patience: 1
+  gat_epochs: 2
+  gat_lr_step_epochs: 1
+  gat_n_seeds: 1
   train_stride: 1
   cv_n_past: [1, 4]
   cv_n_future: [1, 3]
@@ -63,6 +67,12 @@ r2_20_lane_surrogates:
   cv_steps: 30
   closed_loop_steps: 60
   closed_loop_starts: 2
+  fix_noise_m: [0.02]
+  fix_noise_rad: [0.05]
+  fix_horizons: [2, 3]
+  fix_epochs: 1
+  fix_ramp_epochs: 0
+  fix_train_stride: 1
   fix_n_seeds: 1
   timing_steps: 100
 

@@ -101,9 +101,17 @@ r2_10_lane_dataset:
 r2_20_lane_surrogates:
   seed: 0
   n_seeds: 3
-  epochs: 15
+  epochs: 100               # at most; MLP, CNN, LSTMs, GCN and the extensions stop early on the validation scenarios
+  patience: 10              # epochs without a validation improvement before stopping (best weights restored)
+  min_rel_improvement: 0.001
   batch_size: 64
   lr: 0.001
+  gat_epochs: 200           # R2 3.3
+  gat_lr: 0.001             # R2 states no starting rate: the others' rate
+  gat_lr_step_epochs: 40    # "lr = 0.1 t / 40" read as StepLR(step_size=40, gamma=0.1), t in epochs (the literal
+  gat_lr_gamma: 0.1         #   formula grows without bound); the module docstring says why
+  gat_n_seeds: 3
+  knn_k: 4                  # nearest robots of the neighbour-aware extension
   train_stride: 8           # windows every 8th step (0.26 s): 5.1k training scenes, R2's 3712-scene scale
   cv_n_past: [1, 2, 4, 8]   # R2 sweeps n = 1..10; a coarser grid
   cv_n_future: [1, 3, 5]    # R2 sweeps m = 1..5
@@ -113,8 +121,14 @@ r2_20_lane_surrogates:
   cv_steps: 500             # 16 s closed loop per CV score
   closed_loop_steps: 2500   # 80 s of the 118.8 s runs (R2: the whole scenario)
   closed_loop_starts: 4     # per test scenario: 8 scenes x 20 robots
-  fix_noise_std: 0.005      # m / rad (about half a step of motion)
-  fix_rollout_steps: 3
+  fix_models: [mlp, gat]    # the fix grid: 2 models x 2 noise levels x 2 horizons x fix_n_seeds
+  fix_noise_m: [0.02, 0.05]   # m on x, y (a tenth to a quarter of the 0.2 m lane width) ...
+  fix_noise_rad: [0.05, 0.1]  # ... paired with rad on the heading
+  fix_horizons: [20, 40]    # rollout-loss steps (0.64 s, 1.28 s)
+  fix_epochs: 8             # fine-tuning epochs from the trained model
+  fix_ramp_epochs: 4        # curriculum: the horizon grows to the cell's over the first 4 epochs
+  fix_lr: 0.001
+  fix_train_stride: 16      # every 16th training step (2.6k scenes): rollouts of 20-40 steps overlap anyway
   fix_n_seeds: 2
   timing_steps: 5625        # 180 s, R2's "3-minute simulation"
   timing_scenes: 100

@@ -1,4 +1,4 @@
-"""reprolib.lane surrogates (R2 chapter 3): windows, scaler, graphs, the five models, training, rollouts."""
+"""reprolib.lane surrogates (R2 chapter 3): windows, scaler, graphs, the six models, training, rollouts."""
 import numpy as np
 import pytest
 import torch
@@ -155,7 +155,8 @@ def test_model_output_shapes(name, runs):
             assert y.shape == (4, N_ROBOTS, m, 3) and y.dtype == torch.float32
             assert model.predict_deltas(torch.as_tensor(w.past[:2])).dtype == torch.float64
     assert (model.graph_calls > 0) == (name in ("gcn", "gat"))
-    if name == "cnn":
+    if name in ("cnn", "lstm_matrix"):             # per-scene models read all 20 robots at once
+        assert model.fixed_robots
         with pytest.raises(ValueError, match="needs N=20 robots"):
             model(x[:, :5])
     else:                                         # per-robot and graph models take any robot count
@@ -300,7 +301,7 @@ def test_metrics_hand_computed():
 # -- argument checks ------------------------------------------------------------------------------------
 def test_bad_arguments(runs, scaler):
     w = make_windows(runs[0], 3, 2).subset(slice(0, 4))
-    with pytest.raises(ValueError, match="allowed: mlp, cnn, lstm, gcn, gat"):
+    with pytest.raises(ValueError, match="allowed: mlp, cnn, lstm, lstm_matrix, gcn, gat, residual_mlp, knn_residual_mlp"):
         make_surrogate("rnn", 3, 2, N_ROBOTS, scaler=scaler)
     with pytest.raises(ValueError, match="n_past must be an integer >= 1"):
         make_surrogate("mlp", 0, 2, N_ROBOTS, scaler=scaler)

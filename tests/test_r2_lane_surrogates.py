@@ -12,15 +12,17 @@ import yaml
 from reprolib.experiments import r2_lane_dataset as dataset_stage
 from reprolib.experiments import r2_lane_surrogates as experiment
 from reprolib.lane.baselines import BASELINES, baseline_closed_loop, padded_history
-from reprolib.lane.surrogates import SURROGATES, make_surrogate
+from reprolib.lane.surrogates import make_surrogate
 from reprolib.lane.windows import Scaler, make_windows, run_poses
 from reprolib.pipeline import ParameterError, validate_params
 from reprolib.pipeline.paper_values import paper_beside_ours
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = dict(seed=3, n_seeds=1, epochs=1, batch_size=8, cv_n_past=[1, 2], cv_n_future=[1], cv_folds=2, cv_epochs=1,
-            cv_steps=8, closed_loop_steps=10, closed_loop_starts=2, fix_noise_std=0.005, fix_rollout_steps=2,
-            fix_n_seeds=1, timing_steps=4, timing_scenes=3)
+TINY = {"seed": 3, "n_seeds": 1, "epochs": 2, "patience": 1, "batch_size": 8, "cv_n_past": [1, 2], "cv_n_future": [1],
+        "cv_folds": 2, "cv_epochs": 1, "gat_epochs": 2, "gat_lr_step_epochs": 1, "cv_steps": 8, "closed_loop_steps": 10,
+        "closed_loop_starts": 2, "fix_models": ["mlp", "gat"], "fix_noise_m": [0.005], "fix_noise_rad": [0.01],
+        "fix_horizons": [2, 3], "fix_epochs": 2, "fix_ramp_epochs": 1, "fix_n_seeds": 1, "timing_steps": 4,
+        "timing_scenes": 3}
 
 
 def ns(**overrides):
@@ -28,16 +30,28 @@ def ns(**overrides):
 
 
 @pytest.mark.parametrize("overrides, message", [
-    (dict(n_seeds=0), "parameter 'n_seeds' = 0: Input should be greater than 0"),
-    (dict(cv_n_past=[1, 1]), "grid values must be unique"),
-    (dict(cv_n_future=[]), "parameter 'cv_n_future' = []: List should have at least 1 item"),
-    (dict(cv_n_past=[0, 2]), "parameter 'cv_n_past.0' = 0: Input should be greater than 0"),
-    (dict(cv_model="rnn"), "Input should be 'mlp', 'cnn', 'lstm', 'gcn' or 'gat'"),
-    (dict(cv_folds=1), "parameter 'cv_folds' = 1: Input should be greater than or equal to 2"),
-    (dict(fix_noise_std=0.0, fix_rollout_steps=1), "the fix needs fix_noise_std > 0 or fix_rollout_steps > 1"),
-    (dict(n_seeds=2, fix_n_seeds=3), "fix_n_seeds must be <= n_seeds = 2"),
-    (dict(lr=-1.0), "parameter 'lr' = -1.0: Input should be greater than 0"),
-    (dict(n_epochs=3), "unknown parameter 'n_epochs'; allowed parameters: seed, n_seeds, epochs"),
+    ({"n_seeds": 0}, "parameter 'n_seeds' = 0: Input should be greater than 0"),
+    ({"cv_n_past": [1, 1]}, "grid values must be unique"),
+    ({"cv_n_future": []}, "parameter 'cv_n_future' = []: List should have at least 1 item"),
+    ({"cv_n_past": [0, 2]}, "parameter 'cv_n_past.0' = 0: Input should be greater than 0"),
+    ({"cv_model": "rnn"}, "Input should be 'mlp', 'cnn', 'lstm_matrix', 'lstm', 'gcn' or 'gat'"),
+    ({"cv_model": "residual_mlp"}, "Input should be 'mlp', 'cnn', 'lstm_matrix', 'lstm', 'gcn' or 'gat'"),
+    ({"cv_folds": 1}, "parameter 'cv_folds' = 1: Input should be greater than or equal to 2"),
+    ({"fix_noise_m": [0.0], "fix_noise_rad": [0.0], "fix_horizons": [1, 20]},
+     "a fix cell with noise 0 m / 0 rad and horizon 1 trains the baseline again: allowed are fix_horizons > 1"),
+    ({"n_seeds": 2, "fix_n_seeds": 3}, "fix_n_seeds must be <= n_seeds = 2"),
+    ({"n_seeds": 3, "gat_n_seeds": 1, "fix_n_seeds": 2}, "fix_n_seeds must be <= gat_n_seeds = 1 with the GAT in fix_models"),
+    ({"n_seeds": 2, "gat_n_seeds": 3}, "gat_n_seeds must be <= n_seeds = 2, got 3"),
+    ({"fix_noise_m": [0.02, 0.05], "fix_noise_rad": [0.05]},
+     "fix_noise_rad must pair with fix_noise_m: 2 value(s) allowed, got 1"),
+    ({"fix_models": ["mlp", "rnn"]}, "parameter 'fix_models.1' = 'rnn': Input should be 'mlp', 'cnn', 'lstm_matrix'"),
+    ({"fix_horizons": [20, 20]}, "grid values must be unique, got [20, 20]"),
+    ({"fix_noise_m": [-0.01]}, "parameter 'fix_noise_m.0' = -0.01: Input should be greater than or equal to 0"),
+    ({"gat_lr_gamma": 0.0}, "parameter 'gat_lr_gamma' = 0.0: Input should be greater than 0"),
+    ({"min_rel_improvement": 1.0}, "parameter 'min_rel_improvement' = 1.0: Input should be less than 1"),
+    ({"patience": 0}, "parameter 'patience' = 0: Input should be greater than 0"),
+    ({"lr": -1.0}, "parameter 'lr' = -1.0: Input should be greater than 0"),
+    ({"n_epochs": 3}, "unknown parameter 'n_epochs'; allowed parameters: seed, n_seeds, epochs"),
 ])
 def test_bad_parameters_name_the_problem(overrides, message):
     with pytest.raises(ParameterError) as err:
@@ -122,11 +136,12 @@ def tiny(tmp_path_factory):
     a = out["a"]
     sim_ref = experiment.simulator_reference(data, params)
     baselines, _ = experiment.baselines_table(data, a["study"], params, sim_ref)
-    fix = experiment.fix_study(params, data, a["study"], a["summary"], progress=False)
+    fix = experiment.fix_study(params, data, a["study"], progress=False)
     fix_summary = experiment.summarise(experiment.per_seed_table(fix, "fix"))
-    models = {n: a["study"]["models"][(n, params.seed)] for n in SURROGATES}
+    models = {n: a["study"]["models"][(n, params.seed)] for n in experiment.TIMED}
     times = experiment.timing(models, params.timing_steps, params.timing_scenes, params.seed)
     a.update(sim_ref=sim_ref, baselines=baselines, fix=fix, fix_summary=fix_summary, models=models, times=times,
+             fix_table=experiment.fix_table(a["summary"], fix_summary),
              table=experiment.table_6_1(a["summary"], times, sim_ref),
              metrics=experiment.metrics(params, a["summary"], fix_summary, a["cv_sum"], baselines, fix["names"], sim_ref),
              timings=experiment.timing_metrics(a["summary"], times))
@@ -149,7 +164,7 @@ def test_same_seed_same_results_and_the_wall_clock_apart(tiny, table):
 
 def test_cv_grid_and_surrogates_are_complete(tiny):
     a = tiny["a"]
-    assert set(a["summary"]["surrogate"]) == set(SURROGATES)
+    assert list(a["summary"]["surrogate"]) == list(experiment.MODELS)
     assert len(a["cv"]) == 2 * 1 * 2 and a["cv_sum"]["chosen"].sum() == 1
 
 
@@ -169,14 +184,15 @@ def test_table_6_1_has_the_paper_keys_and_columns(tiny):
 
 def test_timing_positive_and_graph_time_only_for_gnns(tiny):
     t = tiny["a"]["times"].set_index("surrogate")
-    assert list(t["model"]) == ["WeBots", "MLP", "CNN", "LSTM", "GNN: GCN", "GNN: GAT"]
+    assert list(t["model"]) == ["WeBots", "MLP", "CNN", "LSTM", "LSTM (per robot, extra)", "GNN: GCN", "GNN: GAT"]
+    assert list(t.index[1:]) == list(experiment.TIMED)
     assert (t[["single_s", "batched_s", "batched_per_scene_s", "speedup_single", "speedup_batched"]] > 0).all().all()
-    for name in SURROGATES:
+    for name in experiment.TIMED:
         graph = t.loc[name, ["single_graph_s", "batched_graph_s"]]
         assert (graph > 0).all() if name in experiment.GRAPH else (graph == 0).all(), name
         assert 0 < t.loc[name, "single_forward_s"]
     assert t.loc["simulator (PyBullet)", "batched_source"].startswith("computed")  # no simulator batch is run
-    assert (t.loc[list(SURROGATES), "batched_source"] == "measured").all()
+    assert (t.loc[list(experiment.TIMED), "batched_source"] == "measured").all()
     goals = experiment.speed_goals(tiny["a"]["times"])
     assert set(goals) == set(experiment.SPEED_GOALS) and all(g["fraction"] > 0 for g in goals.values())
     with pytest.raises(ValueError, match="n_steps must be an integer >= 1"):
@@ -185,9 +201,12 @@ def test_timing_positive_and_graph_time_only_for_gnns(tiny):
 
 def test_metrics_and_timings_cover_the_claim_names_apart(tiny):
     m, t = tiny["a"]["metrics"], tiny["a"]["timings"]
-    for name in SURROGATES:
-        assert {f"{name}_{k}" for k in ("open_ade_m", "closed_ade_m", "closed_lane_acc", "faithful")} <= set(m)
-        assert {f"{name}_{k}" for k in ("train_s", "sim_s_single", "speedup_single", "speedup_batched")} <= set(t)
+    for name in experiment.MODELS:
+        assert {f"{name}_{k}" for k in ("open_ade_m", "closed_ade_m", "closed_lane_acc", "faithful", "epochs_run",
+                                        "best_epoch", "open_ok_vs_constant_velocity", "closed_lateral_offset_m")} <= set(m)
+        assert {f"{name}_{k}" for k in ("train_s", "train_min", "train_s_per_epoch")} <= set(t)
+    for name in experiment.TIMED:
+        assert {f"{name}_{k}" for k in ("sim_s_single", "speedup_single", "speedup_batched")} <= set(t)
     assert not set(m) & set(t)
     assert not [k for k in m if re.search(r"(_train_s|_train_min|_sim_s|speedup|graph_s|graph_share|time_s)", k)]
     assert set(experiment.HEADLINE) <= set(m) and 3 <= len(experiment.HEADLINE) <= 6
@@ -199,30 +218,44 @@ def test_metrics_and_timings_cover_the_claim_names_apart(tiny):
     assert m["fix_non_graph_model"] in experiment.NON_GRAPH
     for key in ("min_open_ade_over_constant_velocity", "min_open_ade_over_constant_turn_rate", "n_open_ok_vs_constant_velocity",
                 "constant_turn_rate_closed_ade_m", "min_closed_ade_over_best_baseline", "truth_closed_lateral_offset_m",
-                *(f"{n}_{c}" for n in SURROGATES for c in experiment.SEPARATING_COLUMNS)):
+                *(f"{n}_{c}" for n in experiment.MODELS for c in experiment.SEPARATING_COLUMNS)):
         assert key in m, key
-    assert m["min_open_ade_over_constant_velocity"] == min(m[f"{n}_open_ade_over_constant_velocity"] for n in SURROGATES)
-    assert m["n_open_ok_vs_constant_velocity"] == sum(m[f"{n}_open_ade_over_constant_velocity"] <= 1 for n in SURROGATES)
+    # aggregates without a suffix keep their members of before issue 13 (the per-robot LSTM), *_thesis R2's rows
+    for names, suffix in ((experiment.LEGACY, ""), (experiment.THESIS, "_thesis")):
+        assert m[f"min_open_ade_over_constant_velocity{suffix}"] == min(m[f"{n}_open_ade_over_constant_velocity"] for n in names)
+        assert m[f"n_open_ok_vs_constant_velocity{suffix}"] == sum(m[f"{n}_open_ade_over_constant_velocity"] <= 1 for n in names)
+        assert m[f"n_closed_faithful{suffix}"] == sum(m[f"{n}_faithful"] for n in names)
+    assert m["closed_loop_error_growth_mlp_cnn_lstm_matrix"] == min(m[f"{n}_closed_over_open_ade"]
+                                                                     for n in ("mlp", "cnn", "lstm_matrix"))
+    assert m["n_extensions_open_ok_vs_constant_velocity"] == sum(m[f"{n}_open_ok_vs_constant_velocity"]
+                                                                 for n in ("residual_mlp", "knn_residual_mlp"))
+    assert m["gat_epochs"] == 2 and m["gat_lr_final"] == pytest.approx(1e-3 * 0.1) and m["gat_epochs_run"] == 2
+    assert t["train_time_min_thesis_max"] == max(t[f"{n}_train_min"] for n in experiment.THESIS)
+    assert m["fix_grid_cells"] == 4 and m["fix_non_graph_model"] == "mlp"
+    for cell in ("5mm_10mrad_h2", "5mm_10mrad_h3"):
+        assert {f"fix_{n}_{cell}_{k}" for n in ("mlp", "gat") for k in experiment.FIX_METRICS} <= set(m)
+    assert m["fix_mlp_selected_cell"] in ("5mm_10mrad_h2", "5mm_10mrad_h3")
+    assert m["fix_non_graph_closed_lateral_offset_m"] == m["fix_mlp_closed_lateral_offset_m"]
 
 
 def test_kinematic_baselines_sit_beside_every_model_open_and_closed_loop(tiny):
     a, params = tiny["a"], tiny["params"]
     kinds = [f"baseline: {k}" for k in BASELINES]
     open_tab = experiment.open_loop_table(a["summary"], a["baselines"])
-    assert list(open_tab["model"]) == [experiment.MODEL_KEYS[n] for n in SURROGATES] + kinds
+    assert list(open_tab["model"]) == [experiment.MODEL_KEYS[n] for n in experiment.MODELS] + kinds
     assert list(open_tab.columns) == experiment.OPEN_LOOP_COLUMNS
     o = open_tab.set_index("model")
     assert o.loc["baseline: constant velocity", "open_ade_over_constant_velocity"] == 1.0
-    for name in SURROGATES:                       # the ratios are the model's ADE over the baseline's, same windows
+    for name in experiment.MODELS:                # the ratios are the model's ADE over the baseline's, same windows
         r = o.loc[experiment.MODEL_KEYS[name]]
         assert r["open_ade_over_constant_velocity"] == pytest.approx(
             r["open_ade_m"] / o.loc["baseline: constant velocity", "open_ade_m"])
         assert r["open_verdict_vs_constant_velocity"] == ("~" if r["open_ade_over_constant_velocity"] <= 1 else "no")
     closed = experiment.closed_loop_table(a["summary"], a["baselines"])
-    assert list(closed["model"]) == ([experiment.MODEL_KEYS[n] for n in SURROGATES] + kinds
+    assert list(closed["model"]) == ([experiment.MODEL_KEYS[n] for n in experiment.MODELS] + kinds
                                      + [experiment.GROUND_TRUTH_ROW, experiment.SIMULATOR_ROW])
     assert set(experiment.SEPARATING_COLUMNS) <= set(closed.columns)
-    assert closed[list(experiment.SEPARATING_COLUMNS)].iloc[:len(SURROGATES) + 3].notna().all().all()
+    assert closed[list(experiment.SEPARATING_COLUMNS)].iloc[:len(experiment.MODELS) + 3].notna().all().all()
     c = closed.set_index("model")
     truth = c.loc[experiment.GROUND_TRUTH_ROW]
     assert truth["closed_ade_m"] == 0 and truth["closed_lane_acc"] == 1 and truth["closed_abs_phase_err_m"] == 0
@@ -242,7 +275,7 @@ def test_kinematic_baselines_sit_beside_every_model_open_and_closed_loop(tiny):
 def test_error_growth_table_holds_the_drawn_curves(tiny):
     curves = experiment.mean_curves(tiny["a"]["study"]["results"])
     table = experiment.error_growth_table({**curves, "stand still": curves["mlp"] * 2}, 0.032)
-    assert list(table.columns) == ["t_s"] + [f"{n}_ade_m" for n in SURROGATES] + ["stand_still_ade_m"]
+    assert list(table.columns) == ["t_s"] + [f"{n}_ade_m" for n in experiment.MODELS] + ["stand_still_ade_m"]
     _, baseline_curves = experiment.baselines_table(tiny["data"], tiny["a"]["study"], tiny["params"], tiny["a"]["sim_ref"])
     table = experiment.error_growth_table({**curves, **baseline_curves}, 0.032)
     assert list(table.columns)[-4:] == ["stand_still_ade_m", "constant_velocity_ade_m", "constant_turn_rate_ade_m",
@@ -252,14 +285,18 @@ def test_error_growth_table_holds_the_drawn_curves(tiny):
 
 
 def test_saved_models_reload_to_the_same_predictions(tiny, tmp_path):
-    models = tiny["a"]["models"]
+    a, seed = tiny["a"], tiny["params"].seed
+    models = {n: a["study"]["models"][(n, seed)] for n in experiment.MODELS}
+    models["mlp_fix"] = a["fix"]["models"][("mlp", seed, "5mm_10mrad_h3")]
     experiment.save_models(models, tmp_path)
-    loaded = experiment.load_models(tmp_path)
-    w = make_windows(tiny["data"]["test"], models["gat"].n_past, models["gat"].n_future).subset(slice(0, 5))
-    past = torch.as_tensor(w.past)
-    for name in SURROGATES:
+    loaded = experiment.load_models(tmp_path, names=list(models))
+    assert list(experiment.load_models(tmp_path)) == list(experiment.LEGACY)   # the benchmark's default
+    assert loaded["knn_residual_mlp"].k == tiny["params"].knn_k
+    w = make_windows(tiny["data"]["test"], 2, models["gat"].n_future).subset(slice(0, 5))
+    for name, model in models.items():
+        past = torch.as_tensor(w.past[:, :, -model.n_past:])
         with torch.no_grad():
-            assert torch.equal(models[name].predict_deltas(past), loaded[name].predict_deltas(past)), name
+            assert torch.equal(model.predict_deltas(past), loaded[name].predict_deltas(past)), name
 
 
 def test_start_steps_and_horizon_errors():
@@ -281,7 +318,7 @@ def test_timing_figure_draws_measured_bars_only_and_shares_as_numbers():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = ["simulator (PyBullet)", *SURROGATES]
+    names = ["simulator (PyBullet)", *experiment.THESIS]
     single = np.array([20.0, 0.5, 1.2, 1.0, 1.25, 1.7])
     graph = np.array([0, 0, 0, 0, 0.24, 0.24])
     batched = np.array([2000.0, 8.8, 7.4, 15.2, 8.8, 23.9])

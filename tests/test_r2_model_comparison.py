@@ -36,7 +36,8 @@ def _surrogate_outputs(root: Path, timed_steps: int = 5):
                   "open_loop_vs_stand_still": [math.nan] + ["~"] * 5, "open_ade_m": [math.nan, 1e-3, 2e-3, 3e-3, 4e-3, 5e-3],
                   "closed_ade_m": [1e-3, 1, 2, 3, 4, 5], "closed_lane_acc": [1, .3, .3, .3, .3, .3], "n_seeds": [math.nan] + [3] * 5,
                   "timed_steps": timed_steps}).to_csv(root / "reports/tables/r2_table6_1_surrogates.csv", index=False)
-    m = {"n_open_ok_vs_constant_velocity": 0, "truth_closed_lateral_offset_m": 0.002, "min_closed_lateral_offset_m": 0.01}
+    m = {"n_open_ok_vs_constant_velocity_thesis": 0, "truth_closed_lateral_offset_m": 0.002,
+         "min_closed_lateral_offset_m_thesis": 0.01}
     for k, n in enumerate(SURROGATES, 1):
         m.update({f"{n}_open_ade_m": k * 1e-3, f"{n}_closed_lateral_offset_m": k * 0.01})
     write_json(root / "reports/metrics/r2_20_lane_surrogates.json", m)

@@ -17,11 +17,28 @@ Steps
    open-loop ADE is beside it. **Choice**: the smallest mean closed-loop ADE over folds (non-finite
    counts as infinite; ties: smaller open-loop ADE, then smaller n, then smaller m) is used for all
    five models.
-2. **Training** (section 3.1, open loop): every model of :data:`SURROGATES` with ``n_seeds`` seeds
-   (model init and minibatch seed ``seed + k``), on the training scenarios' windows (every
-   ``train_stride``-th step), ``epochs`` of Adam (``lr``, ``batch_size`` scenes), validation loss on
-   the validation scenarios. R2's GAT learning-rate schedule ("lr = 0.1 t / 40") is not reproduced:
-   every model uses the same fixed Adam ``lr``.
+2. **Training** (section 3.1, open loop; issue 13 item 2): every model of :data:`MODELS` (R2's five with
+   the LSTM read as R2 section 3.2 does, ``lstm_matrix``: the 20-robot matrix per step; the per-robot
+   ``lstm`` as an extra row; the declared extensions of step 8) with ``n_seeds`` seeds (model init and
+   minibatch seed ``seed + k``), on the training scenarios' windows (every ``train_stride``-th step),
+   Adam (``lr``, ``batch_size`` scenes), validation loss on the validation scenarios' windows.
+
+   - MLP, CNN, both LSTMs, GCN and the extensions: **early stopping** on the validation scenarios (held
+     out, never trained on): at most ``epochs`` epochs, stopped once ``patience`` epochs in a row brought
+     the validation loss no lower than ``best * (1 - min_rel_improvement)``; the best-validation weights
+     are restored (:func:`reprolib.lane.training.train_surrogate`). R2 states no epoch count for these.
+   - GAT: R2 section 3.3's **200 epochs** (``gat_epochs``) with its adaptive learning rate "lr = 0.1 t / 40"
+     (t the iteration). **Declared reading**: read literally the rate grows without bound (0.5 at t = 200
+     epochs, 1e3 at t = 400 000 Adam steps), which no optimiser survives, so we read ``0.1`` and ``40`` as
+     the two arguments of PyTorch's ``StepLR(step_size=40, gamma=0.1)``, the usual "adaptive learning
+     rate" of PyG examples: the rate of epoch ``t`` is ``gat_lr * 0.1 ** (t // 40)`` (t in **epochs**: at 80
+     Adam steps per epoch an iteration-based step would divide the rate by 100 every epoch and stop
+     training within two). R2 gives no starting rate; ``gat_lr`` (paper profile: 1e-3, the others' rate)
+     is ours. The GAT keeps its final (epoch-200) weights, as a fixed budget does; its best validation
+     epoch is recorded beside. ``gat_n_seeds`` (<= ``n_seeds``) bounds its seeds if the budget needs it.
+
+   Every model's epochs run and best epoch sit in the per-seed table and ``r2_surrogate_training``, its
+   training time beside R2's minutes (Table 6.1) in ``r2_surrogate_training_timing``.
 3. **Open loop** on every window of the test scenarios: ``open_ade`` = ADE (m) of the one-step-ahead
    prediction from the true history, ``open_fde`` = displacement error (m) at the m-th predicted
    step (equal to ``open_ade`` when m = 1). References: the kinematic baselines of
@@ -48,10 +65,18 @@ Steps
    closed loop ``"yes"`` when lane accuracy >= :data:`CLOSED_LOOP_MIN_LANE_ACC` **and**
    ADE <= :data:`CLOSED_LOOP_MAX_ADE_M` (one lane width), ``"~"`` when exactly one holds, ``"no"``
    otherwise (:func:`closed_loop_verdict`), on the means over seeds.
-6. **The fix** (beyond R2, after section 3.4's diagnosis): the best non-graph model (smallest mean
-   validation closed-loop ADE) and the GAT retrained with noise injection (``fix_noise_std``) and a
-   multi-step rollout loss (``fix_rollout_steps``; see :mod:`reprolib.lane.training`), for
-   ``fix_n_seeds`` seeds, compared closed loop on the test scenarios.
+6. **The fix** (beyond R2, after section 3.4's diagnosis; issue 13 item 5) at sensible scales, as a
+   bounded **grid**: every model of ``fix_models`` (paper profile: the MLP and the GAT) x noise level
+   (``fix_noise_m`` m on x, y with ``fix_noise_rad`` rad on theta, paired: paper 0.02 m / 0.05 rad and
+   0.05 m / 0.1 rad) x rollout horizon (``fix_horizons``, paper 20 and 40 steps = 0.64 and 1.28 s), for
+   ``fix_n_seeds`` seeds. Each cell **fine-tunes** the seed's trained baseline model (warm start: the cell
+   asks what the fix adds to an open-loop model, and it fits the budget) for ``fix_epochs`` epochs of Adam
+   (``fix_lr``, no schedule) on every ``fix_train_stride``-th training window with noise injection and the
+   multi-step rollout loss, its horizon growing linearly to the cell's over the first ``fix_ramp_epochs``
+   epochs (a curriculum; :func:`reprolib.lane.training.rollout_horizons`). Every cell is evaluated on the
+   test and validation scenarios with the metrics of step 4; per model the **selected** cell is the one
+   with the smallest mean validation closed-loop lateral offset (then ADE), so the test rows are not
+   chosen on the test scenarios.
 7. **Timing** (section 3.4, Table 6.1): :func:`timing` runs the ground-truth PyBullet simulator
    (unchanged) for one ``timing_steps``-step, 20-robot scenario (5625 steps = 180 s) and each
    surrogate's closed loop of the same length, single scenario and batched over ``timing_scenes``
@@ -63,11 +88,21 @@ tables (:func:`~reprolib.experiments.r2_lane_dataset.split_timing`), ``r2_surrog
 time columns and :func:`timing_metrics`, never in the other result tables or :func:`metrics`, so the
 same seed gives byte-identical results.
 
+8. **Declared extension** (beyond R2, issue 13 item 3; rows labelled ``ext:``, beside the thesis rows, never
+   instead): ``residual_mlp``, the targets as residuals over constant velocity with robot-frame pose
+   differences as inputs, and ``knn_residual_mlp``, the same plus the relative positions of the ``knn_k``
+   nearest robots (:mod:`reprolib.lane.extensions` says why). Trained, evaluated and early-stopped like the
+   MLP, with ``max(n, 2)`` past poses (constant velocity needs two; histories before a run's first step
+   repeat its start pose, where the robots are at rest, as for the baselines), on the same windows and
+   scenes. Reported: whether each beats constant velocity open loop (``<name>_open_ok_vs_constant_velocity``)
+   and its closed-loop metrics (lateral offset, lane keeping, phase error, ...).
+
 Seeds: CV fits use ``seed``; model k uses ``seed + k`` for its weights and minibatches (the fix the
 same); the timing scenario is ``LaneScenario.from_seed(seed)``.
 """
 from __future__ import annotations
 
+import copy
 import math
 import time
 from pathlib import Path
@@ -80,26 +115,39 @@ from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, Pos
 from tqdm.auto import tqdm
 
 from ..lane.baselines import BASELINES, baseline_closed_loop, baseline_open_loop, padded_history
+from ..lane.extensions import DEFAULT_K, EXTENSIONS
 from ..lane.metrics import closed_loop_metrics
 from ..lane.simulator import LaneScenario, simulate
 from ..lane.track import Track
 from ..lane.dataset import load_run, scenario_from_dataset
 from ..lane.rollout import ade, closed_loop, fde, heading_error, lane_accuracy, open_loop, reference, time_closed_loop
-from ..lane.surrogates import SURROGATES, Surrogate, make_surrogate
-from ..lane.training import TrainingRecord, train_surrogate
+from ..lane.surrogates import Surrogate, make_surrogate, surrogate_name
+from ..lane.training import TrainingRecord, step_decay_lr, train_surrogate
 from ..lane.windows import Scaler, Windows, make_windows, run_poses
 from ..common.torch_training import seeded_torch
 from ..pipeline.artifacts import atomic_path
 from ..pipeline.params import notebook_params
+from ..pipeline.provenance import PROJECT_ROOT
 from .r2_lane_dataset import DATA_DIR, PREPROCESSING, SPLITS, draw_track, scenario_file
 
 DATASET_STAGE = "r2_10_lane_dataset (notebooks/r2/10_lane_dataset.ipynb)"
 SURROGATE_DIR = "data/r2/surrogates"
-NON_GRAPH = ("mlp", "cnn", "lstm")
+#: Table 6.1's surrogate rows in its order, R2's five models with its LSTM read as R2 section 3.2 does (the 20-robot
+#: matrix per step, ``lstm_matrix``); r2/50 maps Table 6.1's rows to these names
+THESIS = ("mlp", "cnn", "lstm_matrix", "gcn", "gat")
+SURROGATES = THESIS
+#: the five rows before issue 13 (the per-robot LSTM as "LSTM"): the aggregate metrics of that time keep these members
+LEGACY = ("mlp", "cnn", "lstm", "gcn", "gat")
+#: every model trained in the main study, in table order: the thesis rows, the per-robot LSTM (extra), the extensions
+MODELS = ("mlp", "cnn", "lstm_matrix", "lstm", "gcn", "gat", *EXTENSIONS)
+NON_GRAPH = ("mlp", "cnn", "lstm")              # the legacy non-graph rows (speed goals, R2-11's old aggregate)
+THESIS_NON_GRAPH = ("mlp", "cnn", "lstm_matrix")
 GRAPH = ("gcn", "gat")
-#: Table 6.1's ``model`` spelling (the paper CSV's keys); the simulator row keeps "WeBots" so the report
-#: puts the paper's Webots beside our PyBullet stand-in
-MODEL_KEYS = {"mlp": "MLP", "cnn": "CNN", "lstm": "LSTM", "gcn": "GNN: GCN", "gat": "GNN: GAT"}
+#: Table 6.1's ``model`` spelling (the paper CSV's keys) for the thesis rows, labels for the others; the simulator
+#: row keeps "WeBots" so the report puts the paper's Webots beside our PyBullet stand-in
+MODEL_KEYS = {"mlp": "MLP", "cnn": "CNN", "lstm_matrix": "LSTM", "lstm": "LSTM (per robot, extra)", "gcn": "GNN: GCN",
+              "gat": "GNN: GAT", "residual_mlp": "ext: MLP residual over CV (robot frame)",
+              "knn_residual_mlp": "ext: MLP residual over CV + k nearest robots"}
 SIMULATOR_KEY = "WeBots"
 TABLE_6_1 = "r2_table6_1_model_comparison"   # the published table (all models: r2/50 writes it)
 SURROGATE_TABLE_6_1 = "r2_table6_1_surrogates"  # its simulator and surrogate rows, as this stage writes them
@@ -117,48 +165,84 @@ GROUND_TRUTH_ROW = "ground truth (recorded)"
 #: and whether the fix beyond R2 keeps the robots in their lanes
 HEADLINE = ("n_open_ok", "n_closed_faithful", "closed_loop_error_growth_mlp_cnn_lstm", "closed_loop_error_gat",
             "gat_minus_gcn_closed_ade_m", "fix_closed_lane_acc")
-COLORS = {"mlp": "tab:blue", "cnn": "tab:orange", "lstm": "tab:green", "gcn": "tab:purple", "gat": "tab:red",
+COLORS = {"mlp": "tab:blue", "cnn": "tab:orange", "lstm_matrix": "tab:cyan", "lstm": "tab:green", "gcn": "tab:purple",
+          "gat": "tab:red", "residual_mlp": "tab:pink", "knn_residual_mlp": "tab:olive",
           "stand still": "0.5", "constant velocity": "0.2", "constant turn rate": "tab:brown", "simulator": "k"}
 
 Grid = Annotated[list[PositiveInt], Field(min_length=1)]     # a list of distinct ints, e.g. [1, 2, 4, 8]
+ModelName = Literal["mlp", "cnn", "lstm_matrix", "lstm", "gcn", "gat", "residual_mlp", "knn_residual_mlp"]
+CVModel = Literal["mlp", "cnn", "lstm_matrix", "lstm", "gcn", "gat"]          # the extensions need n >= 2
+Noise = Annotated[list[NonNegativeFloat], Field(min_length=1)]
 
 
 @notebook_params
 class LaneSurrogatesParams:
     seed: NonNegativeInt = 0                 # CV fits use seed; model k uses seed + k
     n_seeds: PositiveInt = 1                 # trained models per surrogate (paper profile: 3)
-    epochs: PositiveInt = 2                  # Adam epochs of every model
+    epochs: PositiveInt = 2                  # maximum Adam epochs of the early-stopped models (all but the GAT)
+    patience: PositiveInt = 1                # early stopping: epochs without a validation improvement
+    min_rel_improvement: Annotated[float, Field(ge=0, lt=1)] = 0.001   # an improvement must beat best x (1 - this)
     batch_size: PositiveInt = 64             # scenes (of all robots) per Adam step
     lr: PositiveFloat = 1e-3                 # Adam learning rate
+    gat_epochs: PositiveInt = 2              # R2 3.3: 200 epochs
+    gat_lr: PositiveFloat = 1e-3             # the GAT's rate of epoch 0 (R2 states none)
+    gat_lr_step_epochs: PositiveInt = 1      # StepLR step (epochs): our reading of "lr = 0.1 t / 40", 40
+    gat_lr_gamma: Annotated[float, Field(gt=0, le=1)] = 0.1   # StepLR factor: 0.1
+    gat_n_seeds: PositiveInt = 1             # seeds of the GAT (<= n_seeds; bounds its 200-epoch budget)
+    knn_k: PositiveInt = DEFAULT_K           # nearest robots of the neighbour-aware extension (<= robots - 1)
     train_stride: PositiveInt = 1            # training windows every k-th step (consecutive 32 ms steps are near copies)
     cv_n_past: Grid = Field(default_factory=lambda: [1, 4])     # CV grid of n (past poses in)
     cv_n_future: Grid = Field(default_factory=lambda: [1, 3])   # CV grid of m (future deltas out)
     cv_folds: Annotated[int, Field(ge=2)] = 2    # scenario-level folds over the train + val scenarios
     cv_epochs: PositiveInt = 2               # epochs of each CV fit
-    cv_model: Literal["mlp", "cnn", "lstm", "gcn", "gat"] = "mlp"
+    cv_model: CVModel = "mlp"
     cv_steps: PositiveInt = 30               # closed-loop steps of the CV score
     closed_loop_steps: PositiveInt = 60      # closed-loop horizon (steps of 32 ms) on the test scenarios
     closed_loop_starts: PositiveInt = 2      # start steps per scenario (true histories)
-    fix_noise_std: NonNegativeFloat = 0.005  # m / rad, noise injection of the fix (0: off)
-    fix_rollout_steps: PositiveInt = 3       # k of the fix's multi-step rollout loss (1: off)
-    fix_n_seeds: PositiveInt = 1             # seeds of each fixed model (<= n_seeds)
+    fix_models: Annotated[list[ModelName], Field(min_length=1)] = Field(default_factory=lambda: ["mlp", "gat"])
+    fix_noise_m: Noise = Field(default_factory=lambda: [0.02])      # m on x, y per noise level of the fix grid
+    fix_noise_rad: Noise = Field(default_factory=lambda: [0.05])    # rad on theta, paired with fix_noise_m
+    fix_horizons: Grid = Field(default_factory=lambda: [2, 3])      # rollout-loss horizons (steps) of the grid
+    fix_epochs: PositiveInt = 1              # fine-tuning epochs of each cell (from the trained baseline)
+    fix_ramp_epochs: NonNegativeInt = 0      # curriculum: the horizon grows to the cell's over these epochs (0: off)
+    fix_lr: PositiveFloat = 1e-3             # Adam rate of the fine-tuning
+    fix_train_stride: PositiveInt = 1        # training windows of the fix every k-th step
+    fix_n_seeds: PositiveInt = 1             # seeds of each cell (<= n_seeds, and <= gat_n_seeds with the GAT)
     timing_steps: PositiveInt = 100          # steps of the timed scenario (5625 = 180 s)
     timing_scenes: PositiveInt = 100         # scenes of the batched timing
     timing_repeats: PositiveInt = 1          # best of this many timings, simulator and surrogates alike
     output_root: str = "scratch"             # where r2/10 wrote its data; "." in the DVC stage
 
-    @field_validator("cv_n_past", "cv_n_future")
+    @field_validator("cv_n_past", "cv_n_future", "fix_horizons", "fix_models")
     @classmethod
     def _unique(cls, v):
         if len(set(v)) != len(v):
             raise ValueError(f"grid values must be unique, got {v}")
         return v
 
-    @field_validator("fix_rollout_steps")
+    @field_validator("gat_n_seeds")
+    @classmethod
+    def _gat_seeds(cls, v, info):
+        n = info.data.get("n_seeds")
+        if n is not None and v > n:
+            raise ValueError(f"gat_n_seeds must be <= n_seeds = {n}, got {v}")
+        return v
+
+    @field_validator("fix_noise_rad")
+    @classmethod
+    def _paired_noise(cls, v, info):
+        m = info.data.get("fix_noise_m")
+        if m is not None and len(m) != len(v):
+            raise ValueError(f"fix_noise_rad must pair with fix_noise_m: {len(m)} value(s) allowed, got {len(v)} ({v})")
+        return v
+
+    @field_validator("fix_horizons")
     @classmethod
     def _fix_does_something(cls, v, info):
-        if v == 1 and info.data.get("fix_noise_std") == 0:
-            raise ValueError("the fix needs fix_noise_std > 0 or fix_rollout_steps > 1 (both off trains the baseline again)")
+        m, r = info.data.get("fix_noise_m"), info.data.get("fix_noise_rad")
+        if 1 in v and m is not None and r is not None and any(a == 0 and b == 0 for a, b in zip(m, r)):
+            raise ValueError("a fix cell with noise 0 m / 0 rad and horizon 1 trains the baseline again: allowed are "
+                             "fix_horizons > 1 or noise levels with fix_noise_m > 0 or fix_noise_rad > 0")
         return v
 
     @field_validator("fix_n_seeds")
@@ -167,6 +251,9 @@ class LaneSurrogatesParams:
         n = info.data.get("n_seeds")
         if n is not None and v > n:
             raise ValueError(f"fix_n_seeds must be <= n_seeds = {n}, got {v}")
+        g = info.data.get("gat_n_seeds")
+        if "gat" in (info.data.get("fix_models") or ()) and g is not None and v > g:
+            raise ValueError(f"fix_n_seeds must be <= gat_n_seeds = {g} with the GAT in fix_models, got {v}")
         return v
 
 
@@ -408,11 +495,65 @@ def evaluate(model: Surrogate, data: dict, params: LaneSurrogatesParams, test_wi
     return out
 
 
+def model_n_past(name: str, n_past: int) -> int:
+    """Past poses model ``name`` reads: the chosen ``n_past``, at least 2 for the extensions (constant velocity)."""
+    return max(n_past, 2) if name in EXTENSIONS else n_past
+
+
+def with_n_past(windows: Windows, runs: list, n_past: int) -> Windows:
+    """``windows`` with ``n_past`` past poses, the same samples (run, step) and targets: histories before a run's
+    first step repeat its start pose (:func:`padded_history`, where the robots are at rest)."""
+    if n_past == windows.n_past:
+        return windows
+    return Windows(past=padded_history(runs, windows.run, windows.step, n_past), target=windows.target,
+                   future=windows.future, run=windows.run, step=windows.step)
+
+
+def refs_with_n_past(refs: dict, data: dict, n_past: int) -> dict:
+    """``refs`` (:func:`scene_reference` per split) with ``n_past``-pose histories from the same starts (scene ``b``:
+    start ``b % k`` of run ``b // k``), padded as :func:`with_n_past`."""
+    out = {}
+    for split, ref in refs.items():
+        if ref["history"].shape[2] == n_past:
+            out[split] = ref
+            continue
+        n_runs, k = len(data[split]), len(ref["starts"])
+        hist = padded_history(data[split], np.repeat(np.arange(n_runs), k), np.tile(ref["starts"], n_runs), n_past)
+        out[split] = {**ref, "history": hist}
+    return out
+
+
+def training_kwargs(name: str, params: LaneSurrogatesParams) -> dict:
+    """:func:`train_surrogate`'s budget for model ``name`` (module docstring, step 2): the GAT's 200 epochs with the
+    StepLR reading of R2's schedule, early stopping on the validation scenarios for every other model."""
+    if name == "gat":
+        return {"epochs": params.gat_epochs, "lr": params.gat_lr, "lr_step_epochs": params.gat_lr_step_epochs,
+                "lr_gamma": params.gat_lr_gamma}
+    return {"epochs": params.epochs, "lr": params.lr, "patience": params.patience,
+            "min_rel_improvement": params.min_rel_improvement}
+
+
+def model_kwargs(name: str, params: LaneSurrogatesParams, n_robots: int) -> dict:
+    """Constructor arguments beyond the sizes (the neighbour count of the kNN extension, checked against the robots)."""
+    if name == "knn_residual_mlp":
+        if not params.knn_k <= n_robots - 1:
+            raise ValueError(f"knn_k={params.knn_k} needs scenes of more robots: allowed knn_k in 1..{n_robots - 1} "
+                             f"for the dataset's {n_robots} robots")
+        return {"k": params.knn_k}
+    return {}
+
+
+def model_seeds(name: str, params: LaneSurrogatesParams) -> list[int]:
+    """Seeds of model ``name``: ``n_seeds`` (the GAT: ``gat_n_seeds``)."""
+    return seeds_of(params, params.gat_n_seeds if name == "gat" else None)
+
+
 def train_and_evaluate(params: LaneSurrogatesParams, data: dict, n_past: int, n_future: int,
-                       progress: bool = True) -> dict:
-    """Every model x seed trained and evaluated. Returns ``models[(name, seed)]``, ``records``, ``results``
-    (dicts of metrics, ``curve`` and the first test scene's closed-loop ``poses``), ``scaler``, ``refs``,
-    ``test_windows``, ``n_past``, ``n_future``."""
+                       progress: bool = True, names: tuple[str, ...] = MODELS) -> dict:
+    """Every model of ``names`` x seed trained (:func:`training_kwargs`) and evaluated. Returns ``models[(name, seed)]``,
+    ``records``, ``results`` (dicts of metrics, ``curve`` and the first test scene's closed-loop ``poses``),
+    ``scaler``, ``refs``, ``test_windows``, ``train_windows``, ``val_windows`` (of ``n_past``), ``n_past``,
+    ``n_future``; the extensions read ``max(n_past, 2)`` poses (:func:`model_n_past`) of the same windows and scenes."""
     train_w = make_windows(data["train"], n_past, n_future, stride=params.train_stride)
     val_w = make_windows(data["val"], n_past, n_future, stride=params.train_stride)
     test_w = make_windows(data["test"], n_past, n_future)
@@ -420,13 +561,18 @@ def train_and_evaluate(params: LaneSurrogatesParams, data: dict, n_past: int, n_
     refs = {s: scene_reference(data[s], n_past, params.closed_loop_steps, params.closed_loop_starts) for s in ("test", "val")}
     open_base = open_baselines(test_w, data["test"], n_future)
     models, records, results = {}, {}, {}
-    jobs = [(name, seed) for name in SURROGATES for seed in seeds_of(params)]
+    jobs = [(name, seed) for name in names for seed in model_seeds(name, params)]
     for name, seed in tqdm(jobs, desc="surrogates x seeds", disable=not progress):
-        model = make_surrogate(name, n_past, n_future, data["n_robots"], scaler=scaler, seed=seed)
-        records[(name, seed)] = train_surrogate(model, train_w, val_w, params.epochs, params.lr, params.batch_size, seed)
+        n = model_n_past(name, n_past)
+        model = make_surrogate(name, n, n_future, data["n_robots"], scaler=scaler, seed=seed,
+                               **model_kwargs(name, params, data["n_robots"]))
+        records[(name, seed)] = train_surrogate(model, with_n_past(train_w, data["train"], n),
+                                                with_n_past(val_w, data["val"], n), batch_size=params.batch_size,
+                                                seed=seed, **training_kwargs(name, params))
         models[(name, seed)] = model
-        # the validation closed loop only serves to pick the fix's non-graph model
-        results[(name, seed)] = evaluate(model, data, params, test_w, refs, with_val=name in NON_GRAPH,
+        # the validation closed loop picks nothing here for the GNNs (the fix grid selects on its own cells)
+        results[(name, seed)] = evaluate(model, data, params, with_n_past(test_w, data["test"], n),
+                                         refs_with_n_past(refs, data, n), with_val=name not in GRAPH,
                                          open_base=open_base)
     return {"models": models, "records": records, "results": results, "scaler": scaler, "refs": refs,
             "test_windows": test_w, "train_windows": train_w, "val_windows": val_w, "open_baselines": open_base,
@@ -437,30 +583,49 @@ OPEN_RATIO_COLUMNS = tuple(c for stem in BASELINE_STEMS.values() for c in (f"ope
 SEPARATING_COLUMNS = tuple(f"closed_{k}" for k in SEPARATING)
 METRIC_COLUMNS = ("open_ade_m", "open_fde_m", "open_still_ade_m", *OPEN_RATIO_COLUMNS, "closed_ade_m", "closed_fde_m",
                   "closed_lane_acc", "closed_heading_err_rad", "closed_finite_share", *SEPARATING_COLUMNS,
-                  "val_closed_ade_m", "val_closed_lane_acc")
+                  "val_closed_ade_m", "val_closed_lane_acc", "val_closed_lateral_offset_m")
 #: summary columns that get a 95 % confidence half-width over seeds (``<column>_ci95``, :func:`summarise`)
 CI_COLUMNS = ("closed_ade_m", "closed_lane_acc", *SEPARATING_COLUMNS)
+#: training columns of the per-seed table (deterministic; :func:`record_columns`)
+TRAINING_COLUMNS = ("max_epochs", "patience", "epochs_run", "best_epoch", "stopped_early", "lr_schedule", "lr_first",
+                    "lr_last", "adam_steps", "final_train_loss", "final_val_loss", "best_val_loss")
+#: the fix grid's cell columns (:func:`fix_cells`)
+FIX_KEYS = ("cell", "noise_m", "noise_rad", "horizon")
+
+
+def record_columns(rec: TrainingRecord) -> dict:
+    """The per-seed training columns (:data:`TRAINING_COLUMNS`) and ``train_s`` of one :class:`TrainingRecord`."""
+    return {"max_epochs": rec.max_epochs, "patience": rec.patience if rec.patience is not None else np.nan,
+            "epochs_run": rec.epochs_run, "best_epoch": rec.best_epoch, "stopped_early": int(rec.stopped_early),
+            "lr_schedule": rec.lr_schedule, "lr_first": rec.lrs[0] if rec.lrs else np.nan,
+            "lr_last": rec.lrs[-1] if rec.lrs else np.nan, "adam_steps": rec.steps,
+            "final_train_loss": rec.train_loss[-1], "final_val_loss": rec.val_loss[-1] if rec.val_loss else np.nan,
+            "best_val_loss": rec.best_val_loss, "train_s": rec.seconds}
 
 
 def per_seed_table(study: dict, variant: str = "baseline") -> pd.DataFrame:
-    """One row per (model, seed): the metrics of :func:`evaluate` and the training seconds."""
+    """One row per (model, seed): the metrics of :func:`evaluate`, the training columns (epochs run, best epoch,
+    schedule, losses) and the training seconds. Results keyed ``(name, seed, cell)`` (the fix grid) add the cell's
+    :data:`FIX_KEYS` from ``study["cells"]``."""
     rows = []
-    for (name, seed), res in study["results"].items():
-        rec = study["records"][(name, seed)]
-        rows.append({"surrogate": name, "model": MODEL_KEYS[name], "variant": variant, "seed": seed,
-                     **{k: res[k] for k in METRIC_COLUMNS if k in res}, "train_s": rec.seconds, "adam_steps": rec.steps,
-                     "final_train_loss": rec.train_loss[-1], "final_val_loss": rec.val_loss[-1] if rec.val_loss else np.nan})
+    for key, res in study["results"].items():
+        name, seed = key[0], key[1]
+        cell = study["cells"][key[2]] if len(key) > 2 else {}
+        rec = study["records"][key]
+        rows.append({"surrogate": name, "model": MODEL_KEYS[name], "variant": variant, **{k: cell[k] for k in FIX_KEYS if k in cell},
+                     "seed": seed, **{k: res[k] for k in METRIC_COLUMNS if k in res}, **record_columns(rec)})
     return pd.DataFrame(rows)
 
 
 def summarise(per_seed: pd.DataFrame) -> pd.DataFrame:
-    """Mean over seeds per (surrogate, variant) with the verdicts, the std of the closed-loop ADE and training time,
+    """Mean over seeds per (surrogate, variant[, fix cell]) with the verdicts, the std of the closed-loop ADE and training time,
     and for :data:`CI_COLUMNS` the half-width ``<column>_ci95`` of the Student-t 95 % confidence interval of the
     mean over seeds (NaN for one seed)."""
     import scipy.stats
 
-    cols = [c for c in METRIC_COLUMNS + ("train_s",) if c in per_seed]
-    g = per_seed.groupby(["surrogate", "variant"], sort=False)
+    keys = ["surrogate", "variant", *[c for c in FIX_KEYS if c in per_seed]]
+    cols = [c for c in METRIC_COLUMNS + ("epochs_run", "best_epoch", "stopped_early", "train_s") if c in per_seed]
+    g = per_seed.groupby(keys, sort=False)
     s = g[cols].mean().reset_index()
     s["closed_ade_std_m"] = g["closed_ade_m"].std().to_numpy()
     s["train_s_std"] = g["train_s"].std().to_numpy()
@@ -542,8 +707,8 @@ def closed_loop_table(summary: pd.DataFrame, baselines: pd.DataFrame) -> pd.Data
 
 def mean_curves(results: dict) -> dict:
     """Per surrogate name: the per-step closed-loop error (m) averaged over seeds."""
-    names = sorted({n for n, _ in results}, key=list(SURROGATES).index)
-    return {n: np.mean([r["curve"] for (m, _), r in results.items() if m == n], axis=0) for n in names}
+    names = sorted({key[0] for key in results}, key=list(MODELS).index)
+    return {n: np.mean([r["curve"] for key, r in results.items() if key[0] == n], axis=0) for n in names}
 
 
 #: column stems of the curves that are not surrogates (:func:`error_growth_table`)
@@ -561,44 +726,151 @@ def error_growth_table(curves: Mapping[str, np.ndarray], dt: float) -> pd.DataFr
     return pd.DataFrame(table)
 
 
+# -- training budget and the extension rows ---------------------------------------------------------
+def paper_training_minutes() -> dict[str, float]:
+    """R2 Table 6.1's training minutes by our model name (thesis rows only), from ``data/paper_values``."""
+    paper = pd.read_csv(PROJECT_ROOT / "data/paper_values" / f"{TABLE_6_1}.csv")
+    minutes = dict(zip(paper["model"], paper["training_time_min"]))
+    return {n: float(minutes[MODEL_KEYS[n]]) for n in THESIS if MODEL_KEYS[n] in minutes}
+
+
+def training_table(per_seed: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Per model (``variant`` baseline): the budget and what was used, mean (min, max) over seeds: maximum epochs,
+    patience, epochs run, best (lowest validation loss) epoch, the share stopped early, the schedule and its first
+    and last rates, Adam steps, best validation loss; and its timing twin: training seconds, minutes, seconds per
+    epoch and R2 Table 6.1's minutes beside (thesis rows; the simulator and other hardware: compare the budget,
+    not the clock)."""
+    d = per_seed[per_seed["variant"] == "baseline"]
+    g = d.groupby("surrogate", sort=False)
+    res = pd.DataFrame({"model": g["model"].first(), "n_seeds": g["seed"].count(), "max_epochs": g["max_epochs"].first(),
+                        "patience": g["patience"].first(), "epochs_run": g["epochs_run"].mean(),
+                        "epochs_run_min": g["epochs_run"].min(), "epochs_run_max": g["epochs_run"].max(),
+                        "best_epoch": g["best_epoch"].mean(), "stopped_early_share": g["stopped_early"].mean(),
+                        "lr_schedule": g["lr_schedule"].first(), "lr_first": g["lr_first"].first(),
+                        "lr_last": g["lr_last"].mean(), "adam_steps": g["adam_steps"].mean(),
+                        "best_val_loss": g["best_val_loss"].mean()}).reset_index()
+    paper = paper_training_minutes()
+    tim = pd.DataFrame({"model": g["model"].first(), "train_s": g["train_s"].mean(),
+                        "train_min": g["train_s"].mean() / 60.0,
+                        "train_s_per_epoch": (g["train_s"].sum() / g["epochs_run"].sum())}).reset_index()
+    tim["paper_training_time_min"] = tim["surrogate"].map(paper)
+    return res, tim
+
+
+EXTENSION_COLUMNS = ["model", "variant", "n_seeds", "epochs_run", "open_ade_m", "open_ade_over_constant_velocity",
+                     "open_verdict_vs_constant_velocity", "closed_ade_m", "closed_lane_acc", "closed_lane_acc_ci95",
+                     "closed_lateral_offset_m", "closed_lateral_offset_m_ci95", "closed_off_track_share",
+                     "closed_speed_err_mps", "closed_abs_phase_err_m", "closed_near_collision_pairs", "closed_verdict"]
+
+
+def extension_table(summary: pd.DataFrame, baselines: pd.DataFrame) -> pd.DataFrame:
+    """The declared extension's rows (labelled ``ext:``) beside the thesis MLP and the constant-velocity and CTRV
+    baselines: whether each beats constant velocity open loop (``open_verdict_vs_constant_velocity``) and how far it
+    gets closed loop (the same metrics as every other row)."""
+    rows = summary[summary["surrogate"].isin(("mlp", *EXTENSIONS)) & (summary["variant"] == "baseline")]
+    base = baselines[baselines["model"].isin(("baseline: constant velocity", "baseline: constant turn rate"))]
+    return pd.concat([rows.reindex(columns=EXTENSION_COLUMNS), base.reindex(columns=EXTENSION_COLUMNS)],
+                     ignore_index=True)
+
+
 # -- the fix ----------------------------------------------------------------------------------------
-def best_non_graph(summary: pd.DataFrame) -> str:
-    """The non-graph surrogate with the smallest mean validation closed-loop ADE (then highest lane accuracy)."""
-    s = summary[(summary["variant"] == "baseline") & summary["surrogate"].isin(NON_GRAPH)].copy()
-    s["_ade"] = s["val_closed_ade_m"].map(_inf)
-    s["_acc"] = -s["val_closed_lane_acc"].fillna(-1)
-    return str(s.sort_values(["_ade", "_acc"], kind="stable").iloc[0]["surrogate"])
+def cell_tag(noise_m: float, noise_rad: float, horizon: int) -> str:
+    """A metric-safe name of a fix cell: ``"<noise mm>mm_<noise mrad>mrad_h<horizon>"`` (e.g. ``20mm_50mrad_h20``)."""
+    return f"{round(noise_m * 1e3):d}mm_{round(noise_rad * 1e3):d}mrad_h{int(horizon)}"
 
 
-def fix_study(params: LaneSurrogatesParams, data: dict, study: dict, summary: pd.DataFrame,
-              progress: bool = True) -> dict:
-    """Retrain the best non-graph model and the GAT with the fix (module docstring, step 6) and evaluate them."""
-    names = [best_non_graph(summary), "gat"]
-    n, m, k = study["n_past"], study["n_future"], params.fix_rollout_steps
-    train_w = make_windows(data["train"], n, m + k - 1, stride=params.train_stride)
+def fix_cells(params: LaneSurrogatesParams) -> dict[str, dict]:
+    """The fix grid's cells by tag (:func:`cell_tag`), in the order noise level x horizon: ``{"cell", "noise_m",
+    "noise_rad", "horizon"}``; every model of ``fix_models`` gets every cell. ValueError if two cells share a tag."""
+    cells = {}
+    for m, r in zip(params.fix_noise_m, params.fix_noise_rad):
+        for h in params.fix_horizons:
+            tag = cell_tag(m, r, h)
+            if tag in cells:
+                raise ValueError(f"fix noise levels {cells[tag]['noise_m']} and {m} m round to the same cell {tag!r}: "
+                                 "allowed are levels that differ by >= 1 mm and 1 mrad")
+            cells[tag] = {"cell": tag, "noise_m": float(m), "noise_rad": float(r), "horizon": int(h)}
+    return cells
+
+
+def fix_jobs(params: LaneSurrogatesParams) -> list[tuple[str, int, str]]:
+    """``(model, seed, cell)`` of every fine-tuning of the grid: ``fix_models`` x cells x ``fix_n_seeds`` seeds."""
+    cells = fix_cells(params)
+    return [(name, seed, tag) for name in params.fix_models for tag in cells for seed in seeds_of(params, params.fix_n_seeds)]
+
+
+def fix_study(params: LaneSurrogatesParams, data: dict, study: dict, progress: bool = True) -> dict:
+    """The fix grid (module docstring, step 6): every job of :func:`fix_jobs` fine-tunes a copy of the study's trained
+    model of that seed and is evaluated on the test and validation scenarios. Returns ``names`` (``fix_models``),
+    ``cells``, ``models`` / ``records`` / ``results`` keyed ``(name, seed, cell)``, ``n_past``, ``n_future``."""
+    cells = fix_cells(params)
+    n, m = study["n_past"], study["n_future"]
+    windows = {}
     models, records, results = {}, {}, {}
-    jobs = [(name, seed) for name in names for seed in seeds_of(params, params.fix_n_seeds)]
-    for name, seed in tqdm(jobs, desc="fix: noise + rollout loss", disable=not progress):
-        model = make_surrogate(name, n, m, data["n_robots"], scaler=study["scaler"], seed=seed)
-        records[(name, seed)] = train_surrogate(model, train_w, study["val_windows"], params.epochs, params.lr,
-                                                params.batch_size, seed, noise_std=params.fix_noise_std,
-                                                rollout_steps=k)
-        models[(name, seed)] = model
-        results[(name, seed)] = evaluate(model, data, params, study["test_windows"], study["refs"], with_val=False,
-                                         open_base=study.get("open_baselines"))
-    return {"names": names, "models": models, "records": records, "results": results, "n_past": n, "n_future": m}
+    for name, seed, tag in tqdm(fix_jobs(params), desc="fix grid: noise x rollout horizon", disable=not progress):
+        if (name, seed) not in study["models"]:
+            raise ValueError(f"the fix grid needs the study's {name} of seed {seed}: train it with n_seeds >= "
+                             f"{seed - params.seed + 1}" + (" (gat_n_seeds for the GAT)" if name == "gat" else ""))
+        c, k = cells[tag], cells[tag]["horizon"]
+        n_model = model_n_past(name, n)
+        if (n_model, k) not in windows:
+            w = make_windows(data["train"], n, m + k - 1, stride=params.fix_train_stride)
+            windows[(n_model, k)] = with_n_past(w, data["train"], n_model)
+        model = copy.deepcopy(study["models"][(name, seed)])
+        records[(name, seed, tag)] = train_surrogate(
+            model, windows[(n_model, k)], with_n_past(study["val_windows"], data["val"], n_model), params.fix_epochs, params.fix_lr,
+            params.batch_size, seed, noise_std=c["noise_m"], noise_heading_std=c["noise_rad"], rollout_steps=k,
+            rollout_ramp_epochs=min(params.fix_ramp_epochs, params.fix_epochs))
+        models[(name, seed, tag)] = model
+        results[(name, seed, tag)] = evaluate(model, data, params, with_n_past(study["test_windows"], data["test"], n_model),
+                                              refs_with_n_past(study["refs"], data, n_model), with_val=True,
+                                              open_base=study.get("open_baselines"))
+    return {"names": list(params.fix_models), "cells": cells, "models": models, "records": records, "results": results,
+            "n_past": n, "n_future": m}
 
 
-def fix_table(summary: pd.DataFrame, fix_summary: pd.DataFrame, params: LaneSurrogatesParams) -> pd.DataFrame:
-    """Baseline against fixed model, per model retrained: test closed-loop metrics, verdicts and training time."""
-    names = list(fix_summary["surrogate"])
-    base = summary[summary["surrogate"].isin(names)].assign(noise_std=0.0, rollout_steps=1)
-    fixed = fix_summary.assign(noise_std=params.fix_noise_std, rollout_steps=params.fix_rollout_steps)
-    cols = ["model", "variant", "noise_std", "rollout_steps", "n_seeds", "open_ade_m", "closed_ade_m", "closed_fde_m",
-            "closed_lane_acc", "closed_heading_err_rad", "closed_finite_share", "closed_verdict", "train_s"]
-    out = pd.concat([base[cols], fixed[cols]], ignore_index=True)
-    out["_o"] = out["model"].map({MODEL_KEYS[n]: i for i, n in enumerate(names)})
-    return out.sort_values(["_o", "variant"], kind="stable").drop(columns="_o").reset_index(drop=True)
+def selected_cells(fix_summary: pd.DataFrame) -> dict[str, str]:
+    """Per fixed model, the cell with the smallest mean **validation** closed-loop lateral offset (then validation
+    ADE, then grid order): the test rows are not chosen on the test scenarios."""
+    out = {}
+    for name, g in fix_summary.groupby("surrogate", sort=False):
+        key = g.assign(_l=g["val_closed_lateral_offset_m"].map(_inf), _a=g["val_closed_ade_m"].map(_inf))
+        out[name] = str(key.sort_values(["_l", "_a"], kind="stable").iloc[0]["cell"])
+    return out
+
+
+FIX_COLUMNS = ["model", "variant", "cell", "noise_m", "noise_rad", "horizon", "n_seeds", "epochs_run", "open_ade_m",
+               "open_ade_over_constant_velocity", "open_verdict_vs_constant_velocity", "closed_ade_m", "closed_ade_m_ci95",
+               "closed_fde_m", "closed_lane_acc", "closed_lane_acc_ci95", "closed_lateral_offset_m",
+               "closed_lateral_offset_m_ci95", "closed_off_track_share", "closed_speed_err_mps", "closed_abs_phase_err_m",
+               "closed_heading_err_rad", "closed_finite_share", "val_closed_ade_m", "val_closed_lateral_offset_m",
+               "closed_verdict", "selected", "closed_lateral_offset_over_base", "train_s"]
+
+
+def fix_table(summary: pd.DataFrame, fix_summary: pd.DataFrame, params: LaneSurrogatesParams | None = None) -> pd.DataFrame:
+    """Per model of the grid: its baseline (no noise, horizon 1, the study's means) and every cell (means over the
+    cell's seeds): test closed-loop metrics, the validation ones the selection uses, ``selected`` (1 for the cell of
+    :func:`selected_cells`), ``closed_lateral_offset_over_base`` (the cell's over the baseline's) and training seconds."""
+    names = list(dict.fromkeys(fix_summary["surrogate"]))
+    chosen = selected_cells(fix_summary)
+    base = summary[summary["surrogate"].isin(names) & (summary["variant"] == "baseline")].assign(
+        cell="baseline", noise_m=0.0, noise_rad=0.0, horizon=1, selected=0)
+    fixed = fix_summary.assign(selected=[int(chosen[n] == c) for n, c in zip(fix_summary["surrogate"], fix_summary["cell"])])
+    out = pd.concat([base, fixed], ignore_index=True)
+    b = base.set_index("surrogate")["closed_lateral_offset_m"]
+    out["closed_lateral_offset_over_base"] = [_ratio(v, b[n]) for n, v in zip(out["surrogate"], out["closed_lateral_offset_m"])]
+    out["_o"] = out["surrogate"].map({n: i for i, n in enumerate(names)})
+    out["_v"] = (out["variant"] != "baseline").astype(int)
+    out = out.sort_values(["_o", "_v"], kind="stable").reset_index(drop=True)
+    return out.reindex(columns=FIX_COLUMNS)
+
+
+def fix_curves(fix: dict) -> dict[str, np.ndarray]:
+    """``"<name> <cell>"``: the per-step closed-loop error (m) of every fix cell, averaged over its seeds."""
+    out: dict[str, list] = {}
+    for (name, _, tag), r in fix["results"].items():
+        out.setdefault(f"{name} {tag}", []).append(r["curve"])
+    return {k: np.mean(v, axis=0) for k, v in out.items()}
 
 
 # -- timing -----------------------------------------------------------------------------------------
@@ -680,7 +952,7 @@ def _forward_seconds(model: Surrogate, history: np.ndarray, n_steps: int) -> flo
 
 #: the benchmark's goals (issue): speed-up >= goal, or for ``gnn_over_mlp`` a time ratio <= goal
 SPEED_GOALS = {**{f"speedup_single_{n}": 50.0 for n in NON_GRAPH}, **{f"speedup_single_{n}": 10.0 for n in GRAPH},
-               **{f"speedup_batched_{n}": 500.0 for n in SURROGATES}, **{f"gnn_over_mlp_{n}": 3.0 for n in GRAPH}}
+               **{f"speedup_batched_{n}": 500.0 for n in LEGACY}, **{f"gnn_over_mlp_{n}": 3.0 for n in GRAPH}}
 
 
 def speed_goals(times: pd.DataFrame) -> dict:
@@ -704,12 +976,13 @@ def speed_goals(times: pd.DataFrame) -> dict:
 
 # -- saved models -----------------------------------------------------------------------------------
 def save_models(models: Mapping[str, Surrogate], root: Path | str, run=None, **extra) -> list[Path]:
-    """``<root>/data/r2/surrogates/<name>.pt``: weights, sizes and scaler bounds (torch.save, atomic)."""
+    """``<root>/data/r2/surrogates/<name>.pt``: weights, sizes, constructor ``config`` (the extensions' ``k``) and
+    scaler bounds (torch.save, atomic); the record's ``surrogate`` is the model's :func:`make_surrogate` name."""
     paths = []
     for name, model in models.items():
         path = Path(root) / SURROGATE_DIR / f"{name}.pt"
-        record = {"name": type(model).__name__, "surrogate": name.split("_")[0], "n_past": model.n_past,
-                  "n_future": model.n_future, "n_robots": model.n_robots,
+        record = {"name": type(model).__name__, "surrogate": surrogate_name(model), "n_past": model.n_past,
+                  "n_future": model.n_future, "n_robots": model.n_robots, "config": dict(getattr(model, "config", {})),
                   "scaler": {k: list(getattr(model.scaler, k)) for k in ("in_lo", "in_hi", "out_lo", "out_hi")},
                   "state_dict": model.state_dict()}
         with atomic_path(path) as tmp:
@@ -720,8 +993,9 @@ def save_models(models: Mapping[str, Surrogate], root: Path | str, run=None, **e
     return paths
 
 
-def load_models(root: Path | str, names=SURROGATES) -> dict[str, Surrogate]:
-    """The surrogates saved by :func:`save_models` (FileNotFoundError naming the stage if missing)."""
+def load_models(root: Path | str, names=LEGACY) -> dict[str, Surrogate]:
+    """The surrogates saved by :func:`save_models` (FileNotFoundError naming the stage if missing); ``names``
+    defaults to the five the speed benchmark times (:data:`LEGACY`)."""
     out = {}
     for name in names:
         path = Path(root) / SURROGATE_DIR / f"{name}.pt"
@@ -730,7 +1004,7 @@ def load_models(root: Path | str, names=SURROGATES) -> dict[str, Surrogate]:
                                     f"(notebooks/r2/20_lane_surrogates.ipynb) with output_root={str(root)!r} first")
         rec = torch.load(path, weights_only=True)
         model = make_surrogate(rec["surrogate"], rec["n_past"], rec["n_future"], rec["n_robots"],
-                               scaler=Scaler(**rec["scaler"]))
+                               scaler=Scaler(**rec["scaler"]), **rec.get("config", {}))
         model.load_state_dict(rec["state_dict"])
         out[name] = model.eval()
     return out
@@ -738,11 +1012,12 @@ def load_models(root: Path | str, names=SURROGATES) -> dict[str, Surrogate]:
 
 # -- Table 6.1 and metrics --------------------------------------------------------------------------
 def table_6_1(summary: pd.DataFrame, times: pd.DataFrame, sim_ref: dict) -> pd.DataFrame:
-    """Table 6.1 rows ``WeBots`` (our PyBullet simulator), MLP, CNN, LSTM, GNN: GCN, GNN: GAT: the paper's columns
+    """Table 6.1 rows ``WeBots`` (our PyBullet simulator), MLP, CNN, LSTM (R2's reading: ``lstm_matrix``), GNN: GCN,
+    GNN: GAT (:data:`THESIS`): the paper's columns
     ``open_loop`` (our verdict against constant velocity; the laxer one against standing still is
     ``open_loop_vs_stand_still``), ``closed_loop`` (our verdicts; the simulator's closed loop is the verdict on its perturbed
     re-run, :func:`simulator_reference`, its open loop the "reference"), ``training_time_min`` (mean over seeds),
-    ``simulation_time_s`` (one scenario of ``times``' steps) and our extras."""
+    ``simulation_time_s`` (one scenario of ``times``' steps) and our extras (epochs run and best epoch, means over seeds)."""
     base = summary[summary["variant"] == "baseline"].set_index("surrogate")
     t = times.set_index("model")
     sim = t.loc[SIMULATOR_KEY]
@@ -752,7 +1027,7 @@ def table_6_1(summary: pd.DataFrame, times: pd.DataFrame, sim_ref: dict) -> pd.D
              "closed_fde_m": sim_ref["closed_fde_m"], "closed_lane_acc": sim_ref["closed_lane_acc"],
              "closed_heading_err_rad": sim_ref["closed_heading_err_rad"], "batched_per_scene_s": sim["batched_per_scene_s"],
              "speedup_single": 1.0, "speedup_batched": 1.0, "graph_s": 0.0, "graph_share": 0.0, "timed_steps": int(sim["steps"])}]
-    for name in SURROGATES:
+    for name in THESIS:
         b, tm = base.loc[name], t.loc[MODEL_KEYS[name]]
         rows.append({"model": MODEL_KEYS[name], "open_loop": b["open_verdict_vs_constant_velocity"],
                      "open_loop_vs_stand_still": b["open_verdict"], "closed_loop": b["closed_verdict"],
@@ -762,27 +1037,57 @@ def table_6_1(summary: pd.DataFrame, times: pd.DataFrame, sim_ref: dict) -> pd.D
                      "closed_heading_err_rad": b["closed_heading_err_rad"], "n_seeds": int(b["n_seeds"]),
                      "batched_per_scene_s": tm["batched_per_scene_s"], "speedup_single": tm["speedup_single"],
                      "speedup_batched": tm["speedup_batched"], "graph_s": tm["single_graph_s"],
-                     "graph_share": tm["graph_share_single"], "timed_steps": int(tm["steps"])})
+                     "graph_share": tm["graph_share_single"], "timed_steps": int(tm["steps"]),
+                     "epochs_run": b["epochs_run"], "best_epoch": b["best_epoch"],
+                     "closed_lateral_offset_m": b["closed_lateral_offset_m"]})
     cols = ["model", "open_loop", "closed_loop", "training_time_min", "simulation_time_s", "open_loop_vs_stand_still",
-            "open_ade_m", "open_fde_m",
+            "epochs_run", "best_epoch", "open_ade_m", "open_fde_m", "closed_lateral_offset_m",
             "closed_ade_m", "closed_fde_m", "closed_lane_acc", "closed_heading_err_rad", "n_seeds", "batched_per_scene_s",
             "speedup_single", "speedup_batched", "graph_s", "graph_share", "timed_steps"]
     return pd.DataFrame(rows)[cols]
+
+
+def _aggregates(m: dict, names, suffix: str) -> None:
+    """The counts and extremes over the rows ``names`` into ``m`` (``<aggregate><suffix>``)."""
+    m[f"n_open_ok{suffix}"] = sum(m[f"{n}_open_ok"] for n in names)
+    m[f"n_open_ok_vs_constant_velocity{suffix}"] = sum(m[f"{n}_open_ok_vs_constant_velocity"] for n in names)
+    for stem in BASELINE_STEMS.values():
+        m[f"min_open_ade_over_{stem}{suffix}"] = min(m[f"{n}_open_ade_over_{stem}"] for n in names)
+    m[f"max_open_ade_over_constant_velocity{suffix}"] = max(m[f"{n}_open_ade_over_constant_velocity"] for n in names)
+    m[f"n_closed_faithful{suffix}"] = sum(m[f"{n}_faithful"] for n in names)
+    m[f"min_closed_over_open_ade{suffix}"] = min(m[f"{n}_closed_over_open_ade"] for n in names)
+    m[f"max_closed_lane_acc{suffix}"] = max(m[f"{n}_closed_lane_acc"] for n in names)
+    m[f"min_closed_ade_m{suffix}"] = min(m[f"{n}_closed_ade_m"] for n in names)
+    m[f"min_closed_lateral_offset_m{suffix}"] = min(m[f"{n}_closed_lateral_offset_m"] for n in names)
+    m[f"min_closed_abs_phase_err_m{suffix}"] = min(m[f"{n}_closed_abs_phase_err_m"] for n in names)
 
 
 def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd.DataFrame, cv_sum: pd.DataFrame,
             baselines: pd.DataFrame, fix_names: list[str], sim_ref: dict) -> dict:
     """Result numbers (names used by data/claims/registry.csv; the wall-clock ones are :func:`timing_metrics`'s);
     verdicts as 0/1 flags. ``rl_il_open_loop_compared`` is 0: R2's comparison with RL / imitation learning
-    (chapter 6) is not part of this stage."""
+    (chapter 6) is not part of this stage.
+
+    Per model of :data:`MODELS`: ``<name>_<metric>`` (``lstm_*`` is the per-robot LSTM, as before issue 13;
+    ``lstm_matrix_*`` R2's LSTM). Aggregates without a suffix run over :data:`LEGACY` (their members before issue
+    13), ``*_thesis`` over :data:`THESIS` (Table 6.1's rows), ``extensions_*`` over the extensions. Training:
+    ``<name>_epochs_run`` / ``_best_epoch`` / ``_stopped_early_share`` (means over seeds) and the GAT schedule.
+    The fix grid: :func:`fix_metrics`."""
     b = summary[summary["variant"] == "baseline"].set_index("surrogate")
     n, mm = chosen_nm(cv_sum)
     m: dict = {"chosen_n_past": n, "chosen_n_future": mm, "cv_grid_points": len(cv_sum),
                "timed_steps": params.timing_steps, "timed_scenes": params.timing_scenes,
                "closed_loop_max_ade_bound_m": CLOSED_LOOP_MAX_ADE_M, "closed_loop_min_lane_acc": CLOSED_LOOP_MIN_LANE_ACC,
                "closed_loop_steps": params.closed_loop_steps, "closed_loop_seconds": params.closed_loop_steps * STEP_S,
-               "n_seeds": params.n_seeds, "epochs": params.epochs, "rl_il_open_loop_compared": 0}
-    for name in SURROGATES:
+               "n_seeds": params.n_seeds, "epochs": params.epochs, "max_epochs": params.epochs,
+               "patience": params.patience, "min_rel_improvement": params.min_rel_improvement,
+               "gat_epochs": params.gat_epochs, "gat_n_seeds": params.gat_n_seeds, "gat_lr": params.gat_lr,
+               "gat_lr_step_epochs": params.gat_lr_step_epochs, "gat_lr_gamma": params.gat_lr_gamma,
+               "gat_lr_final": step_decay_lr(params.gat_lr, params.gat_epochs - 1, params.gat_lr_step_epochs,
+                                             params.gat_lr_gamma),
+               "gat_lr_schedule": f"StepLR(step_size={params.gat_lr_step_epochs} epochs, gamma={params.gat_lr_gamma:g})",
+               "knn_k": params.knn_k, "extension_n_past": model_n_past(EXTENSIONS[0], n), "rl_il_open_loop_compared": 0}
+    for name in MODELS:
         r = b.loc[name]
         m.update({f"{name}_open_ade_m": r["open_ade_m"], f"{name}_open_fde_m": r["open_fde_m"],
                   f"{name}_open_still_ade_m": r["open_still_ade_m"],
@@ -790,22 +1095,28 @@ def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd
                   f"{name}_closed_lane_acc": r["closed_lane_acc"], f"{name}_closed_heading_err_rad": r["closed_heading_err_rad"],
                   f"{name}_closed_finite_share": r["closed_finite_share"],
                   f"{name}_closed_over_open_ade": r["closed_ade_m"] / r["open_ade_m"],
-                  f"{name}_open_ok": int(r["open_verdict"] == "~"), f"{name}_faithful": int(r["closed_verdict"] == "yes")})
+                  f"{name}_open_ok": int(r["open_verdict"] == "~"), f"{name}_faithful": int(r["closed_verdict"] == "yes"),
+                  f"{name}_epochs_run": r["epochs_run"], f"{name}_best_epoch": r["best_epoch"],
+                  f"{name}_stopped_early_share": r["stopped_early"]})
         for stem in BASELINE_STEMS.values():
             m[f"{name}_open_ade_over_{stem}"] = r[f"open_ade_over_{stem}"]
         m[f"{name}_open_ok_vs_constant_velocity"] = int(r["open_verdict_vs_constant_velocity"] == "~")
         m.update({f"{name}_{c}": r[c] for c in SEPARATING_COLUMNS})
-    m["n_open_ok"] = sum(m[f"{n}_open_ok"] for n in SURROGATES)
-    m["n_open_ok_vs_constant_velocity"] = sum(m[f"{n}_open_ok_vs_constant_velocity"] for n in SURROGATES)
-    for stem in BASELINE_STEMS.values():
-        m[f"min_open_ade_over_{stem}"] = min(m[f"{n}_open_ade_over_{stem}"] for n in SURROGATES)
-    m["max_open_ade_over_constant_velocity"] = max(m[f"{n}_open_ade_over_constant_velocity"] for n in SURROGATES)
-    m["n_closed_faithful"] = sum(m[f"{n}_faithful"] for n in SURROGATES)
-    m["min_closed_over_open_ade"] = min(m[f"{n}_closed_over_open_ade"] for n in SURROGATES)
-    m["max_closed_lane_acc"] = max(m[f"{n}_closed_lane_acc"] for n in SURROGATES)
-    m["min_closed_ade_m"] = min(m[f"{n}_closed_ade_m"] for n in SURROGATES)
+    _aggregates(m, LEGACY, "")
+    _aggregates(m, THESIS, "_thesis")
+    m["min_epochs_run_thesis"] = min(m[f"{n}_epochs_run"] for n in THESIS)
+    m["n_extensions_open_ok_vs_constant_velocity"] = sum(m[f"{n}_open_ok_vs_constant_velocity"] for n in EXTENSIONS)
+    m["extensions_min_open_ade_over_constant_velocity"] = min(m[f"{n}_open_ade_over_constant_velocity"] for n in EXTENSIONS)
+    m["extensions_min_closed_lateral_offset_m"] = min(m[f"{n}_closed_lateral_offset_m"] for n in EXTENSIONS)
+    m["extensions_max_closed_lane_acc"] = max(m[f"{n}_closed_lane_acc"] for n in EXTENSIONS)
+    m["extensions_min_closed_abs_phase_err_m"] = min(m[f"{n}_closed_abs_phase_err_m"] for n in EXTENSIONS)
+    m["extension_beats_thesis_closed_lateral_offset"] = int(m["extensions_min_closed_lateral_offset_m"]
+                                                            < m["min_closed_lateral_offset_m_thesis"])
+    m["knn_minus_residual_closed_lateral_offset_m"] = (m["knn_residual_mlp_closed_lateral_offset_m"]
+                                                       - m["residual_mlp_closed_lateral_offset_m"])
     m["gat_minus_gcn_closed_ade_m"] = m["gat_closed_ade_m"] - m["gcn_closed_ade_m"]
     m["gat_minus_gcn_closed_lane_acc"] = m["gat_closed_lane_acc"] - m["gcn_closed_lane_acc"]
+    m["gat_minus_gcn_closed_lateral_offset_m"] = m["gat_closed_lateral_offset_m"] - m["gcn_closed_lateral_offset_m"]
     bl = baselines.set_index("model")
     for kind, key in BASELINE_STEMS.items():
         r = bl.loc[f"baseline: {kind}"]
@@ -816,61 +1127,115 @@ def metrics(params: LaneSurrogatesParams, summary: pd.DataFrame, fix_summary: pd
     m["max_baseline_closed_lane_acc"] = max(m[f"{k}_closed_lane_acc"] for k in BASELINE_STEMS.values())
     m["min_closed_ade_over_best_baseline"] = _ratio(m["min_closed_ade_m"], m["best_baseline_closed_ade_m"])
     m["n_closed_ade_beats_best_baseline"] = sum(int(m[f"{n}_closed_ade_m"] < m["best_baseline_closed_ade_m"])
-                                                for n in SURROGATES)
-    m["min_closed_lateral_offset_m"] = min(m[f"{n}_closed_lateral_offset_m"] for n in SURROGATES)
-    m["min_closed_abs_phase_err_m"] = min(m[f"{n}_closed_abs_phase_err_m"] for n in SURROGATES)
+                                                for n in LEGACY)
+    m["n_closed_ade_beats_best_baseline_thesis"] = sum(int(m[f"{n}_closed_ade_m"] < m["best_baseline_closed_ade_m"])
+                                                       for n in THESIS)
     m["truth_closed_lateral_offset_m"] = bl.loc[GROUND_TRUTH_ROW, "closed_lateral_offset_m"]
     m["truth_closed_near_collision_pairs"] = bl.loc[GROUND_TRUTH_ROW, "closed_near_collision_pairs"]
     m["simulator_perturbed_closed_ade_m"] = sim_ref["closed_ade_m"]
     m["simulator_perturbed_closed_lane_acc"] = sim_ref["closed_lane_acc"]
     m["simulator_faithful"] = int(closed_loop_verdict(sim_ref["closed_lane_acc"], sim_ref["closed_ade_m"]) == "yes")
     m["min_closed_ade_over_simulator"] = m["min_closed_ade_m"] / sim_ref["closed_ade_m"] if sim_ref["closed_ade_m"] > 0 else math.inf
-    f = fix_summary.set_index("surrogate")
-    m["fix_non_graph_model"] = fix_names[0]
-    for name in fix_names:
-        tag = "non_graph" if name in NON_GRAPH else name
-        r = f.loc[name]
-        m.update({f"fix_{tag}_closed_ade_m": r["closed_ade_m"], f"fix_{tag}_closed_lane_acc": r["closed_lane_acc"],
-                  f"fix_{tag}_faithful": int(r["closed_verdict"] == "yes"),
-                  f"fix_{tag}_base_closed_ade_m": b.loc[name, "closed_ade_m"],
-                  f"fix_{tag}_base_closed_lane_acc": b.loc[name, "closed_lane_acc"],
-                  f"fix_{tag}_closed_ade_ratio": r["closed_ade_m"] / b.loc[name, "closed_ade_m"]})
-    m["fix_closed_lane_acc"] = max(f["closed_lane_acc"])
-    m["fix_closed_ade_m"] = min(f["closed_ade_m"].map(_inf))
-    m["fix_n_faithful"] = int((f["closed_verdict"] == "yes").sum())
-    m["fix_improves_closed_ade"] = int(all(f.loc[n, "closed_ade_m"] < b.loc[n, "closed_ade_m"] for n in fix_names))
-    # named after the registry's metrics (R2-11, 12)
+    m.update(fix_metrics(fix_summary, summary, fix_names))
+    # named after the registry's metrics (R2-11, 12); the thesis twin reads R2's LSTM (lstm_matrix)
     m["closed_loop_error_growth_mlp_cnn_lstm"] = min(m[f"{n}_closed_over_open_ade"] for n in NON_GRAPH)
+    m["closed_loop_error_growth_mlp_cnn_lstm_matrix"] = min(m[f"{n}_closed_over_open_ade"] for n in THESIS_NON_GRAPH)
     m["closed_loop_error_gat"] = m["gat_closed_ade_m"]
     m["closed_loop_ok_surrogates"] = m["n_closed_faithful"]
     return _plain(m)
 
 
+#: per-cell metrics of the fix grid (``fix_<name>_<cell>_<key>``)
+FIX_METRICS = ("closed_ade_m", "closed_lane_acc", "closed_lateral_offset_m", "closed_off_track_share",
+               "closed_abs_phase_err_m", "closed_speed_err_mps", "open_ade_over_constant_velocity")
+
+
+def fix_metrics(fix_summary: pd.DataFrame, summary: pd.DataFrame, fix_names: list[str]) -> dict:
+    """The fix grid's numbers: per cell ``fix_<name>_<cell>_<metric>`` (:func:`cell_tag`); per model the selected
+    cell's (:func:`selected_cells`) ``fix_<name>_*`` beside its baseline's ``fix_<name>_base_*`` (the first non-graph
+    model also as the legacy ``fix_non_graph_*``); the aggregates of the selected cells (``fix_closed_lane_acc``,
+    ``fix_n_faithful``, ...) and of the whole grid (``fix_grid_*``)."""
+    b = summary[summary["variant"] == "baseline"].set_index("surrogate")
+    chosen = selected_cells(fix_summary)
+    f = fix_summary.set_index(["surrogate", "cell"])
+    non_graph = [n for n in fix_names if n not in GRAPH]
+    m: dict = {"fix_non_graph_model": non_graph[0] if non_graph else "", "fix_grid_cells": len(fix_summary),
+               "fix_grid_models": len(fix_names), "fix_horizon_max": int(fix_summary["horizon"].max()),
+               "fix_horizon_min": int(fix_summary["horizon"].min()), "fix_noise_m_max": float(fix_summary["noise_m"].max()),
+               "fix_noise_rad_max": float(fix_summary["noise_rad"].max())}
+    for (name, tag), r in f.iterrows():
+        pre = f"fix_{name}_{tag}"
+        m.update({f"{pre}_{k}": r[k] for k in FIX_METRICS})
+        m[f"{pre}_faithful"] = int(r["closed_verdict"] == "yes")
+        m[f"{pre}_open_ok_vs_constant_velocity"] = int(r["open_verdict_vs_constant_velocity"] == "~")
+        m[f"{pre}_closed_lateral_offset_over_base"] = _ratio(r["closed_lateral_offset_m"], b.loc[name, "closed_lateral_offset_m"])
+    for name in fix_names:
+        r = f.loc[(name, chosen[name])]
+        for tag in [name] + (["non_graph"] if non_graph and name == non_graph[0] else []):
+            m.update({f"fix_{tag}_closed_ade_m": r["closed_ade_m"], f"fix_{tag}_closed_lane_acc": r["closed_lane_acc"],
+                      f"fix_{tag}_closed_lateral_offset_m": r["closed_lateral_offset_m"],
+                      f"fix_{tag}_faithful": int(r["closed_verdict"] == "yes"),
+                      f"fix_{tag}_base_closed_ade_m": b.loc[name, "closed_ade_m"],
+                      f"fix_{tag}_base_closed_lane_acc": b.loc[name, "closed_lane_acc"],
+                      f"fix_{tag}_base_closed_lateral_offset_m": b.loc[name, "closed_lateral_offset_m"],
+                      f"fix_{tag}_closed_ade_ratio": _ratio(r["closed_ade_m"], b.loc[name, "closed_ade_m"]),
+                      f"fix_{tag}_closed_lateral_offset_ratio": _ratio(r["closed_lateral_offset_m"],
+                                                                       b.loc[name, "closed_lateral_offset_m"])})
+        m[f"fix_{name}_selected_cell"] = chosen[name]
+        m[f"fix_{name}_selected_noise_m"] = float(r["noise_m"])
+        m[f"fix_{name}_selected_horizon"] = int(r["horizon"])
+    sel = {n: f.loc[(n, chosen[n])] for n in fix_names}
+    m["fix_closed_lane_acc"] = max(r["closed_lane_acc"] for r in sel.values())
+    m["fix_closed_ade_m"] = min(_inf(r["closed_ade_m"]) for r in sel.values())
+    m["fix_closed_lateral_offset_m"] = min(_inf(r["closed_lateral_offset_m"]) for r in sel.values())
+    m["fix_n_faithful"] = sum(int(r["closed_verdict"] == "yes") for r in sel.values())
+    m["fix_improves_closed_ade"] = int(all(r["closed_ade_m"] < b.loc[n, "closed_ade_m"] for n, r in sel.items()))
+    m["fix_improves_closed_lateral_offset"] = int(all(r["closed_lateral_offset_m"] < b.loc[n, "closed_lateral_offset_m"]
+                                                      for n, r in sel.items()))
+    lat = fix_summary["closed_lateral_offset_m"].to_numpy(float)
+    base_lat = fix_summary["surrogate"].map(b["closed_lateral_offset_m"]).to_numpy(float)
+    m["fix_grid_n_improves_lateral_offset"] = int(np.sum(lat < base_lat))
+    m["fix_grid_best_closed_lane_acc"] = float(fix_summary["closed_lane_acc"].max())
+    m["fix_grid_min_closed_lateral_offset_m"] = float(np.min(np.where(np.isfinite(lat), lat, np.inf)))
+    m["fix_grid_n_faithful"] = int((fix_summary["closed_verdict"] == "yes").sum())
+    return m
+
+
+#: the models :func:`timing_metrics` reports (R2's rows and the per-robot LSTM; the extensions are not timed)
+TIMED = ("mlp", "cnn", "lstm_matrix", "lstm", "gcn", "gat")
+
+
 def timing_metrics(summary: pd.DataFrame, times: pd.DataFrame) -> dict:
-    """Wall-clock numbers for ``Run.timings`` (names used by data/claims/registry.csv): training seconds and minutes
-    (mean over seeds), the simulator's and each surrogate's seconds per ``timing_steps`` scenario alone and batched,
-    speed-ups (simulator s over surrogate s) and GNN graph-building seconds and shares, from :func:`timing`."""
+    """Wall-clock numbers for ``Run.timings`` (names used by data/claims/registry.csv): training seconds, minutes and
+    seconds per epoch (mean over seeds; every trained model, the extensions included), the simulator's and each timed
+    surrogate's (:data:`TIMED`) seconds per ``timing_steps`` scenario alone and batched, speed-ups (simulator s over
+    surrogate s) and GNN graph-building seconds and shares, from :func:`timing`. Aggregates without a suffix run over
+    :data:`LEGACY`, ``*_thesis`` over :data:`THESIS`."""
     b = summary[summary["variant"] == "baseline"].set_index("surrogate")
     t = times.set_index("surrogate")
     m: dict = {"simulator_s_single": times.iloc[0]["single_s"]}
-    for name in SURROGATES:
-        r = t.loc[name]
+    for name in b.index:
         m.update({f"{name}_train_s": b.loc[name, "train_s"], f"{name}_train_min": b.loc[name, "train_s"] / 60.0,
-                  f"{name}_sim_s_single": r["single_s"], f"{name}_sim_s_batched_per_scene": r["batched_per_scene_s"],
+                  f"{name}_train_s_per_epoch": b.loc[name, "train_s"] / b.loc[name, "epochs_run"]})
+    for name in TIMED:
+        r = t.loc[name]
+        m.update({f"{name}_sim_s_single": r["single_s"], f"{name}_sim_s_batched_per_scene": r["batched_per_scene_s"],
                   f"{name}_speedup_single": r["speedup_single"], f"{name}_speedup_batched": r["speedup_batched"],
                   f"{name}_graph_s_single": r["single_graph_s"], f"{name}_graph_share": r["graph_share_single"]})
     m["gnn_graph_share"] = float(np.mean([m[f"{n}_graph_share"] for n in GRAPH]))
     m["gnn_graph_share_min"] = min(m[f"{n}_graph_share"] for n in GRAPH)
     m["min_speedup_single_non_graph"] = min(m[f"{n}_speedup_single"] for n in NON_GRAPH)
     m["min_speedup_single_gnn"] = min(m[f"{n}_speedup_single"] for n in GRAPH)
-    m["min_speedup_single"] = min(m[f"{n}_speedup_single"] for n in SURROGATES)
-    m["max_speedup_single"] = max(m[f"{n}_speedup_single"] for n in SURROGATES)
-    m["min_speedup_batched"] = min(m[f"{n}_speedup_batched"] for n in SURROGATES)
+    for names, suffix in ((LEGACY, ""), (THESIS, "_thesis")):
+        m[f"min_speedup_single{suffix}"] = min(m[f"{n}_speedup_single"] for n in names)
+        m[f"max_speedup_single{suffix}"] = max(m[f"{n}_speedup_single"] for n in names)
+        m[f"min_speedup_batched{suffix}"] = min(m[f"{n}_speedup_batched"] for n in names)
+        m[f"train_time_min_surrogates_max{suffix}"] = max(m[f"{n}_train_min"] for n in names)
+        m[f"sim_time_s_surrogates_max{suffix}"] = max(m[f"{n}_sim_s_single"] for n in names)
     m["gnn_over_mlp_time_max"] = max(m[f"{n}_sim_s_single"] for n in GRAPH) / m["mlp_sim_s_single"]
-    # named after the registry's metrics (R2-10, 14, 28)
+    # named after the registry's metrics (R2-10, 14, 28); train_time_min_thesis_max is R2-28's thesis twin
     m["train_time_s_mlp"] = m["mlp_train_s"]
-    m["train_time_min_surrogates_max"] = max(m[f"{n}_train_min"] for n in SURROGATES)
-    m["sim_time_s_surrogates_max"] = max(m[f"{n}_sim_s_single"] for n in SURROGATES)
+    m["train_time_min_thesis_max"] = m["train_time_min_surrogates_max_thesis"]
     m["sim_time_s_gnn_with_graph_updates"] = max(m[f"{n}_sim_s_single"] for n in GRAPH)
     return _plain(m)
 
@@ -907,17 +1272,75 @@ def plot_cv(axes, summary: pd.DataFrame, model: str):
 
 
 def plot_training(axes, records: Mapping[tuple, TrainingRecord]):
-    """Training (solid) and validation (dashed) loss per epoch of every surrogate's first seed (scaled-target MSE)."""
-    ax_models = {}
-    for (name, seed), rec in records.items():
-        if name in ax_models:
+    """Training (solid) and validation (dashed) loss per epoch of every surrogate's first seed (scaled-target MSE);
+    a dot marks the best validation epoch (the weights kept by early stopping)."""
+    seen = set()
+    for (name, seed, *_), rec in records.items():
+        if name in seen:
             continue
-        ax_models[name] = rec
+        seen.add(name)
         ep = np.arange(1, len(rec.train_loss) + 1)
-        axes.plot(ep, rec.train_loss, color=COLORS[name], label=f"{MODEL_KEYS[name]} train (seed {seed})")
+        label = MODEL_KEYS.get(name, name)
+        axes.plot(ep, rec.train_loss, color=COLORS.get(name, "k"), label=f"{label} train (seed {seed})")
         if rec.val_loss:
-            axes.plot(ep, rec.val_loss, color=COLORS[name], ls="--", label=f"{MODEL_KEYS[name]} val")
-    return _log_axes(axes, "epoch", "MSE of min-max scaled deltas (dimensionless)", ncol=2)
+            axes.plot(ep, rec.val_loss, color=COLORS.get(name, "k"), ls="--", label=f"{label} val")
+            if rec.best_epoch:
+                axes.plot(rec.best_epoch, rec.val_loss[rec.best_epoch - 1], "o", color=COLORS.get(name, "k"), ms=4)
+    axes.set_xscale("log")
+    return _log_axes(axes, "epoch (log scale)", "MSE of min-max scaled deltas (dimensionless)", ncol=2)
+
+
+def plot_extensions(axes, closed: pd.DataFrame):
+    """Left: one-step open-loop ADE over constant velocity's (log scale; 1 = constant velocity) of every model row and
+    the baselines; right: closed-loop lateral offset from the lane centre (m) with 95 % half-widths over seeds.
+    ``closed`` is :func:`closed_loop_table`'s table; the extension rows (``ext:``) are hatched."""
+    rows = closed[closed["variant"].isin(("baseline", "extrapolation"))].reset_index(drop=True)
+    x = np.arange(len(rows))
+    names = {v: k for k, v in MODEL_KEYS.items()}
+    colors = [COLORS.get(names.get(m, m.removeprefix("baseline: ")), "0.5") for m in rows["model"]]
+    hatch = ["//" if str(m).startswith("ext:") else "" for m in rows["model"]]
+    ax_o, ax_c = axes
+    for ax, col, err in ((ax_o, "open_ade_over_constant_velocity", None),
+                         (ax_c, "closed_lateral_offset_m", "closed_lateral_offset_m_ci95")):
+        yerr = rows[err].to_numpy(float) if err in rows else None
+        bars = ax.bar(x, rows[col].to_numpy(float), color=colors, yerr=None if yerr is None else np.nan_to_num(yerr),
+                      capsize=2)
+        for bar, h in zip(bars, hatch):
+            bar.set_hatch(h)
+        ax.set_xticks(x, [str(m).replace("baseline: ", "").replace(" (", "\n(") for m in rows["model"]], rotation=60,
+                      ha="right", fontsize=7)
+        ax.grid(alpha=0.3, axis="y")
+    ax_o.axhline(1.0, color="k", lw=0.8, ls=":", label="constant velocity")
+    ax_o.set_yscale("log")
+    ax_o.set_ylabel("one-step ADE / constant velocity's")
+    ax_o.legend(fontsize=7)
+    ax_c.set_ylabel("closed-loop lateral offset from the lane centre (m)")
+    return axes
+
+
+def plot_fix_grid(axes, fix_tab: pd.DataFrame):
+    """Per fixed model (one panel each): the closed-loop lateral offset (m) of its baseline and every grid cell
+    (noise level x rollout horizon), 95 % half-widths over seeds, the validation-selected cell outlined, and the
+    closed-loop lane accuracy written above each bar."""
+    for ax, (model, g) in zip(np.atleast_1d(axes), fix_tab.groupby("model", sort=False)):
+        g = g.reset_index(drop=True)
+        x = np.arange(len(g))
+        err = np.nan_to_num(g["closed_lateral_offset_m_ci95"].to_numpy(float))
+        bars = ax.bar(x, g["closed_lateral_offset_m"], yerr=err, capsize=2,
+                      color=["0.6" if v == "baseline" else "tab:green" for v in g["variant"]])
+        for bar, sel, acc in zip(bars, g["selected"], g["closed_lane_acc"]):
+            if sel:
+                bar.set_edgecolor("k")
+                bar.set_linewidth(1.8)
+            ax.text(bar.get_x() + bar.get_width() / 2, bar.get_height() * 1.02, f"lane\n{acc:.2f}", ha="center",
+                    va="bottom", fontsize=6.5)
+        labels = ["baseline" if v == "baseline" else f"{1e3 * a:.0f} mm / {1e3 * b:.0f} mrad\n{int(h)} steps"
+                  for v, a, b, h in zip(g["variant"], g["noise_m"], g["noise_rad"], g["horizon"])]
+        ax.set_xticks(x, labels, fontsize=7)
+        ax.set_ylabel("closed-loop lateral offset (m)")
+        ax.set_title(f"{model}: noise x rollout horizon (outlined: selected on val)", fontsize=9)
+        ax.grid(alpha=0.3, axis="y")
+    return axes
 
 
 def plot_open_loop(axes, model: Surrogate, run: dict, track: Track, start: int, length: int, robots=(0, 1, 2),

@@ -272,7 +272,8 @@ def metrics(setup: dict, open_table: pd.DataFrame, closed_table: pd.DataFrame, i
     o, c = open_table.set_index("model"), closed_table.set_index("model")
     out = {**setup, "closed_loop_steps": params.closed_loop_steps, "open_loop_stride": params.open_loop_stride,
            "rl_il_open_loop_compared": 1, "oscillation_ratio_threshold": OSCILLATION_RATIO,
-           "n_open_ok_vs_constant_velocity": int(m20["n_open_ok_vs_constant_velocity"])}
+           # r2/20's Table 6.1 rows (R2's LSTM reads the 20-robot matrix): its *_thesis aggregates
+           "n_open_ok_vs_constant_velocity": int(m20["n_open_ok_vs_constant_velocity_thesis"])}
     for m in (*PAPER_POLICIES, "a2c"):
         out.update({f"{m}_open_ade_m": float(o.loc[m, "open_ade_m"]),
                     f"{m}_open_ade_over_constant_velocity": float(o.loc[m, "open_ade_over_constant_velocity"]),
@@ -288,7 +289,7 @@ def metrics(setup: dict, open_table: pd.DataFrame, closed_table: pd.DataFrame, i
     out["surrogates_best_open_ade_m"] = min(m20[f"{n}_open_ade_m"] for n in SURROGATES)
     out["rl_il_best_open_ade_m"] = min(out[f"{m}_open_ade_m"] for m in PAPER_POLICIES)
     out["surrogates_beat_rl_il_open"] = int(out["surrogates_best_open_ade_m"] < out["rl_il_best_open_ade_m"])
-    out["surrogates_min_closed_lateral_offset_m"] = float(m20["min_closed_lateral_offset_m"])
+    out["surrogates_min_closed_lateral_offset_m"] = float(m20["min_closed_lateral_offset_m_thesis"])
     out["rl_il_min_closed_lateral_offset_m"] = min(out[f"{m}_closed_lateral_offset_m"] for m in PAPER_POLICIES)
     out["n_rl_il_beat_best_surrogate_closed"] = sum(
         int(out[f"{m}_closed_lateral_offset_m"] < out["surrogates_min_closed_lateral_offset_m"]) for m in PAPER_POLICIES)

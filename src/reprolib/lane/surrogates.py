@@ -253,7 +253,7 @@ _CLASSES = {"mlp": MLPSurrogate, "cnn": CNNSurrogate, "lstm": LSTMSurrogate, "ls
 
 
 def _all_classes() -> dict:
-    from .extensions import EXTENSION_CLASSES   # here: extensions builds on this module
+    from .extensions import EXTENSION_CLASSES  # here: extensions builds on this module
     return {**_CLASSES, **EXTENSION_CLASSES}
 
 

@@ -53,7 +53,6 @@ import copy
 import dataclasses
 import math
 import time
-from collections.abc import Sequence
 
 import numpy as np
 import torch
@@ -106,7 +105,7 @@ def rollout_horizons(rollout_steps: int, epochs: int, ramp_epochs: int = 0) -> l
             raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
     if ramp_epochs == 0:
         return [int(rollout_steps)] * int(epochs)
-    return [max(1, int(round(rollout_steps * min(1.0, (t + 1) / ramp_epochs)))) for t in range(int(epochs))]
+    return [max(1, round(rollout_steps * min(1.0, (t + 1) / ramp_epochs))) for t in range(int(epochs))]
 
 
 def _check_args(model, train_windows, val_windows, epochs, lr, batch_size, seed, noise_std, rollout_steps,
