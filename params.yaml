@@ -88,21 +88,28 @@ r2_10_lane_dataset:
   n_robots: 20
   lane_changes: true
 
-# Paper profile, sized to ~15 min on the 2 shared cores (worst case ~24 min), estimated from per-scene costs
-# measured here while other jobs ran (load ~3.8): one training epoch costs 0.10 (MLP), 0.10-0.15 (CNN),
-# 0.47-0.88 (LSTM, grows with n), 0.12-0.18 (GCN), 0.15-0.19 (GAT) ms per training scene (20 robots), the fix's
-# noise + 3-step rollout loss about 3x that; closed loops cost 0.6-4 ms per step for 8-20 scenes.
+# Paper profile (issue 13: the thesis's training budget, the extension rows, the fix grid), sized to ~45 min typical,
+# ~55 min worst case on the 2 shared cores. Costs measured here on 2026-12-16 at load ~5 (a paper-scale stage was
+# running beside; an idle machine is ~1.6x faster: the committed idle run had MLP 0.057 ms per scene-epoch), per
+# training scene (20 robots) and epoch with the validation pass: MLP 0.08, CNN 0.14, LSTM (matrix) 0.23, LSTM
+# (per robot) 0.21, GCN 0.11, GAT 0.24, residual MLP 0.11-0.14, kNN residual MLP 0.16 ms; a rollout-loss step
+# 0.084 (MLP) and 0.21 (GAT) ms per scene; a 2500-step closed loop with its metrics 6-10 s per model.
 # With r2_10's 16 scenarios x 3712 steps (split 11/3/2), train_stride 8 gives 5.1k training scenes (R2: 3712):
-#   CV 24 MLP fits x ~4.5 s ~ 110 s; training 5 models x 3 seeds x 15 epochs ~ 210 s (n=4) to 345 s (n=8);
-#   evaluation (open loop on 7.4k test scenes, 2500-step closed loops on 8 test + 12 val scenes) ~ 170 s;
-#   fix 2 models x 2 seeds ~ 150 s (MLP/CNN picked) to 520 s (LSTM picked, n=8); perturbed simulator
-#   2 x 2500 steps ~ 25 s; timing (simulator 5625 steps ~ 28 s, surrogates alone ~ 35 s, batched x 100 ~ 130 s)
-#   ~ 190 s; imports and figures ~ 20 s.  Total ~ 880 s typical, ~ 1410 s worst case.
+#   CV 24 MLP fits ~ 110 s;
+#   training, 3 seeds: MLP, CNN, both LSTMs, GCN and the two extensions 5.3 s per epoch together, early-stopped
+#     (patience 8) at <= 60 epochs: ~400 s at a typical 25 epochs, 950 s if all run 60; the GAT's 200 epochs
+#     1.2 s each = 240 s per seed, 730 s for 3 (fits: no seed bound needed, gat_n_seeds 3);
+#   evaluation of 24 models (open loop on 7.4k test scenes, 2500-step closed loops on 8 test + 12 val scenes) ~ 200 s;
+#   fix grid, 2 models x 2 noise levels x 2 horizons x 2 seeds = 16 fine-tunings of 6 epochs on 2.6k scenes
+#     (fix_train_stride 16), curriculum horizons 7, 13, 20, 20, 20, 20 (h20) and 13, 27, 40, 40, 40, 40 (h40):
+#     MLP ~ 60 s per noise level and seed (both horizons), GAT ~ 160 s: ~ 890 s, evaluation ~ 130 s;
+#   perturbed simulator ~ 25 s; timing of 6 models (simulator 5625 steps, alone and batched x 100) ~ 225 s;
+#   imports and figures ~ 30 s.  Total ~ 2700 s (45 min) typical, ~ 3300 s (55 min) if every model runs 60 epochs.
 r2_20_lane_surrogates:
   seed: 0
   n_seeds: 3
-  epochs: 100               # at most; MLP, CNN, LSTMs, GCN and the extensions stop early on the validation scenarios
-  patience: 10              # epochs without a validation improvement before stopping (best weights restored)
+  epochs: 60                # at most; MLP, CNN, LSTMs, GCN and the extensions stop early on the validation scenarios
+  patience: 8               # epochs without a validation improvement before stopping (best weights restored)
   min_rel_improvement: 0.001
   batch_size: 64
   lr: 0.001
@@ -125,8 +132,8 @@ r2_20_lane_surrogates:
   fix_noise_m: [0.02, 0.05]   # m on x, y (a tenth to a quarter of the 0.2 m lane width) ...
   fix_noise_rad: [0.05, 0.1]  # ... paired with rad on the heading
   fix_horizons: [20, 40]    # rollout-loss steps (0.64 s, 1.28 s)
-  fix_epochs: 8             # fine-tuning epochs from the trained model
-  fix_ramp_epochs: 4        # curriculum: the horizon grows to the cell's over the first 4 epochs
+  fix_epochs: 6             # fine-tuning epochs from the trained model
+  fix_ramp_epochs: 3        # curriculum: the horizon grows to the cell's over the first 3 epochs
   fix_lr: 0.001
   fix_train_stride: 16      # every 16th training step (2.6k scenes): rollouts of 20-40 steps overlap anyway
   fix_n_seeds: 2

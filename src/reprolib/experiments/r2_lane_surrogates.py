@@ -1290,23 +1290,22 @@ def plot_training(axes, records: Mapping[tuple, TrainingRecord]):
     return _log_axes(axes, "epoch (log scale)", "MSE of min-max scaled deltas (dimensionless)", ncol=2)
 
 
-def plot_extensions(axes, closed: pd.DataFrame):
+def plot_extensions(axes, open_tab: pd.DataFrame, closed: pd.DataFrame):
     """Left: one-step open-loop ADE over constant velocity's (log scale; 1 = constant velocity) of every model row and
-    the baselines; right: closed-loop lateral offset from the lane centre (m) with 95 % half-widths over seeds.
-    ``closed`` is :func:`closed_loop_table`'s table; the extension rows (``ext:``) are hatched."""
-    rows = closed[closed["variant"].isin(("baseline", "extrapolation"))].reset_index(drop=True)
-    x = np.arange(len(rows))
+    the baselines (:func:`open_loop_table`); right: their closed-loop lateral offset from the lane centre (m) with 95 %
+    half-widths over seeds (:func:`closed_loop_table`). The extension rows (``ext:``) are hatched."""
     names = {v: k for k, v in MODEL_KEYS.items()}
-    colors = [COLORS.get(names.get(m, m.removeprefix("baseline: ")), "0.5") for m in rows["model"]]
-    hatch = ["//" if str(m).startswith("ext:") else "" for m in rows["model"]]
     ax_o, ax_c = axes
-    for ax, col, err in ((ax_o, "open_ade_over_constant_velocity", None),
-                         (ax_c, "closed_lateral_offset_m", "closed_lateral_offset_m_ci95")):
-        yerr = rows[err].to_numpy(float) if err in rows else None
-        bars = ax.bar(x, rows[col].to_numpy(float), color=colors, yerr=None if yerr is None else np.nan_to_num(yerr),
-                      capsize=2)
-        for bar, h in zip(bars, hatch):
-            bar.set_hatch(h)
+    for ax, tab, col, err in ((ax_o, open_tab, "open_ade_over_constant_velocity", None),
+                              (ax_c, closed, "closed_lateral_offset_m", "closed_lateral_offset_m_ci95")):
+        rows = tab[tab["variant"].isin(("baseline", "extrapolation"))].reset_index(drop=True)
+        x = np.arange(len(rows))
+        colors = [COLORS.get(names.get(m, m.removeprefix("baseline: ")), "0.5") for m in rows["model"]]
+        yerr = np.nan_to_num(rows[err].to_numpy(float)) if err in rows else None
+        bars = ax.bar(x, rows[col].to_numpy(float), color=colors, yerr=yerr, capsize=2)
+        for bar, m in zip(bars, rows["model"]):
+            if str(m).startswith("ext:"):
+                bar.set_hatch("//")
         ax.set_xticks(x, [str(m).replace("baseline: ", "").replace(" (", "\n(") for m in rows["model"]], rotation=60,
                       ha="right", fontsize=7)
         ax.grid(alpha=0.3, axis="y")
@@ -1337,6 +1336,9 @@ def plot_fix_grid(axes, fix_tab: pd.DataFrame):
         labels = ["baseline" if v == "baseline" else f"{1e3 * a:.0f} mm / {1e3 * b:.0f} mrad\n{int(h)} steps"
                   for v, a, b, h in zip(g["variant"], g["noise_m"], g["noise_rad"], g["horizon"])]
         ax.set_xticks(x, labels, fontsize=7)
+        top = np.nanmax(np.where(np.isfinite(g["closed_lateral_offset_m"]), g["closed_lateral_offset_m"] + err, np.nan))
+        if np.isfinite(top) and top > 0:
+            ax.set_ylim(0, 1.25 * top)                     # room for the lane-accuracy labels
         ax.set_ylabel("closed-loop lateral offset (m)")
         ax.set_title(f"{model}: noise x rollout horizon (outlined: selected on val)", fontsize=9)
         ax.grid(alpha=0.3, axis="y")
