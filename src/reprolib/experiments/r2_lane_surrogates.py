@@ -16,7 +16,7 @@ Steps
    "navigate through the entire simulation horizon", so the score is closed loop); the one-step
    open-loop ADE is beside it. **Choice**: the smallest mean closed-loop ADE over folds (non-finite
    counts as infinite; ties: smaller open-loop ADE, then smaller n, then smaller m) is used for all
-   five models.
+   models (the extensions read ``max(n, 2)`` poses, step 8).
 2. **Training** (section 3.1, open loop; issue 13 item 2): every model of :data:`MODELS` (R2's five with
    the LSTM read as R2 section 3.2 does, ``lstm_matrix``: the 20-robot matrix per step; the per-robot
    ``lstm`` as an extra row; the declared extensions of step 8) with ``n_seeds`` seeds (model init and
@@ -46,8 +46,8 @@ Steps
    same windows, from the last two true poses (:func:`~reprolib.lane.baselines.padded_history`: a run's
    first window repeats its start pose, where the robots are at rest), and the model's ADE over each.
 4. **Closed loop** (Figure 3.2): from true histories at ``closed_loop_starts`` start steps of every
-   test scenario (and of the validation scenarios for the non-graph models: they pick the fix's
-   model), all robots of all scenes at once, the model's first predicted delta is fed back for
+   test scenario (and of the validation scenarios for the non-graph models and every fix cell: the
+   validation closed loop selects the fix grid's cell, step 6), all robots of all scenes at once, the model's first predicted delta is fed back for
    ``closed_loop_steps`` steps (R2 runs the whole scenario; the paper profile runs 80 s of the
    119 s runs). Metrics over steps 1..H: ADE, FDE (m), lane accuracy (share of robot-steps in the
    true lane, i.e. the lane-keeping share), heading error (rad), the share of finite poses, and the
