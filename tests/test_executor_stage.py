@@ -1,0 +1,59 @@
+"""A stage's independent runs on every executor backend give the same artifacts: r1/50's model fits
+(:func:`reprolib.experiments.r1_cartpole_ablation.fit_all`, tiny LQR datasets and a 1-epoch recipe) under
+``REPROLIB_EXECUTOR`` = serial, processes and ray (a real ``ray.init(num_cpus=2)``, skipped without Ray)."""
+import os
+
+import numpy as np
+import pytest
+
+from reprolib.analysis.prediction_metrics import fit_minmax
+from reprolib.experiments import r1_cartpole_ablation as ablation
+from reprolib.models.trajectory import TrajectoryConfig
+from reprolib.pipeline import executor
+from reprolib.policies.trajectories import generate_lqr_dataset
+
+CONFIG = TrajectoryConfig(hidden=(16,), epochs=1, batch_size=64)
+
+
+def jobs():
+    train, test = generate_lqr_dataset(4, 3), generate_lqr_dataset(3, 4)
+    scaler = fit_minmax(train["states"])
+    evals = {"test": (test, None), "zero_raw:test": (test, "raw")}
+    return {("lqr", seed): (train, CONFIG, seed, evals, scaler) for seed in (0, 1, 2)}
+
+
+def as_bytes(results: dict) -> dict:
+    return {job: {name: np.asarray(v).tobytes() for name, v in r["mse_t"].items()} | {"n": r["n_samples"]}
+            for job, r in results.items()}
+
+
+@pytest.fixture(scope="module")
+def serial_fits():
+    os.environ[executor.ENV_VAR] = "serial"
+    try:
+        return as_bytes(ablation.fit_all(jobs(), "fits", progress=False))
+    finally:
+        del os.environ[executor.ENV_VAR]
+
+
+def test_processes_backend_fits_equal_serial(serial_fits, monkeypatch):
+    monkeypatch.setenv(executor.ENV_VAR, "processes")
+    assert as_bytes(ablation.fit_all(jobs(), "fits", progress=False)) == serial_fits
+
+
+def test_ray_backend_fits_equal_serial(serial_fits, monkeypatch):
+    ray = pytest.importorskip("ray")
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    monkeypatch.setenv("RAY_USAGE_STATS_ENABLED", "0")
+    monkeypatch.setenv(executor.ENV_VAR, "ray")
+    ray.init(num_cpus=2, object_store_memory=100 * 1024**2, include_dashboard=False, log_to_driver=False)
+    try:
+        assert as_bytes(ablation.fit_all(jobs(), "fits", progress=False)) == serial_fits
+    finally:
+        ray.shutdown()
+
+
+def test_an_unknown_backend_stops_the_stage_naming_the_allowed_ones(monkeypatch):
+    monkeypatch.setenv(executor.ENV_VAR, "threads")
+    with pytest.raises(ValueError, match="serial, processes, ray"):
+        ablation.fit_all(jobs(), "fits", progress=False)
