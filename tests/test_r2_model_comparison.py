@@ -17,6 +17,7 @@ from reprolib.lane.simulator import LaneScenario, simulate
 from reprolib.lane.windows import run_poses
 from reprolib.pipeline import validate_params
 from reprolib.pipeline.artifacts import write_json
+from reprolib.pipeline.claims import evaluate_rule
 
 ROOT = Path(__file__).resolve().parents[1]
 SURROGATE_ROWS = ["WeBots", "MLP", "CNN", "LSTM", "GNN: GCN", "GNN: GAT"]
@@ -151,7 +152,7 @@ def test_table_6_1_holds_every_model_and_the_metrics_carry_the_registry_names(ro
         assert row.metric in names, f"{row.id}: {row.metric} is not a metric of r2/50"
         for rule in (row.rule, row.partly_rule):
             if rule:
-                eval(rule, {"__builtins__": {}}, dict(names))   # every name a rule reads exists
+                evaluate_rule(rule, dict(names), row.id)   # every name a rule reads exists (the claims reader)
 
 
 def test_a_missing_stage_output_names_the_stage(tmp_path):
