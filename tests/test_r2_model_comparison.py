@@ -141,7 +141,7 @@ def test_table_6_1_holds_every_model_and_the_metrics_carry_the_registry_names(ro
     assert not set(m) & set(timing)       # the claims reader refuses names defined twice
     assert timing["speedup_rl_il_vs_webots"] == pytest.approx(20.0 / 1.0)
     assert timing["train_time_rl_vs_il"] == pytest.approx(30.0 / 11.0)
-    assert timing["surrogates_train_faster"] == int(5.0 < 2.0)
+    assert timing["surrogates_train_faster"] == 0      # the surrogates' 5 min are not below the policies' 2 min
     assert m["n_open_ok_all"] == m["n_rl_il_open_ok"] and m["rl_il_open_loop_compared"] == 1
     assert m["best_closed_family_is_rl_il"] == int(m["rl_il_min_closed_lateral_offset_m"] < 0.01)
     registry = pd.read_csv(ROOT / "data/claims/registry.csv", dtype=str, keep_default_na=False)

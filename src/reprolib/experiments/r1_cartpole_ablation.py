@@ -65,7 +65,6 @@ import numpy as np
 import pandas as pd
 import scipy.stats
 from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt
-from tqdm.auto import tqdm
 
 from ..analysis.prediction_metrics import STATE_DIM, bootstrap_ci, fit_minmax, zeros_baseline
 from ..envs.cartpole import CartPoleEnv, CartPoleParams, linearize, rollout

@@ -19,11 +19,10 @@ import math
 from pathlib import Path
 
 import pandas as pd
-import yaml
 
 from .artifacts import BENCHMARKS, FIGURES, METRICS, TABLES, atomic_path, write_json, write_text
 from .claims import ABLATIONS, DECLARED_VARIANTS, KINDS, VERDICTS, add_explanations, evaluate_claims, load_registry, verdict
-from .paper_values import paper_beside_ours
+from .paper_values import PAPER_VALUES, paper_beside_ours, published_layout
 from .stages import STAGES
 
 STAGE_NAMES = frozenset(s.name for s in STAGES)
@@ -247,7 +246,7 @@ def _supports(supports: dict, name: str) -> str:
 
 def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFrame) -> str:
     """``reports/<prefix>.md``: claims with kinds and evidence, tables beside the paper's, figures."""
-    paper_dir, layout = root / "data/paper_values", yaml.safe_load((root / "data/paper_values/tables.yaml").read_text())
+    paper_dir = root / PAPER_VALUES
     mine = claims[claims.report == prefix.upper()]
     supports = _figure_claims(mine)
     out = [f"# {REPORTS[prefix]}", "", "[Summary](README.md) · [claims.csv](claims.csv)", "",
@@ -285,9 +284,9 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
     for paper_csv in sorted(paper_dir.glob(f"{prefix}_*.csv")):
         name, ours = paper_csv.stem, root / TABLES / f"{paper_csv.stem}.csv"
         out.append(f"### Table `{name}`")
-        if name in layout and ours.exists():
-            spec = layout[name]
-            out.append(_md(paper_beside_ours(_read(paper_csv), _read(ours), spec["keys"], spec["metrics"])))
+        published = published_layout(root, name)
+        if published and ours.exists():
+            out.append(_md(paper_beside_ours(published["paper"], _read(ours), published["keys"], published["metrics"])))
             out += ["", _caption(ours) + _supports(supports, name)]
             shown_tables.add(name)
         else:
