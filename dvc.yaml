@@ -19,6 +19,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -57,6 +58,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -108,6 +110,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -168,6 +171,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -269,6 +273,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -325,6 +330,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -378,6 +384,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -435,6 +442,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -527,6 +535,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -596,6 +605,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -671,6 +681,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -723,6 +734,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -771,6 +783,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -823,6 +836,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -883,6 +897,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -941,6 +956,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -995,6 +1011,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -1042,6 +1059,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -1087,6 +1105,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -1139,6 +1158,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -1199,6 +1219,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -1257,6 +1278,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -1313,6 +1335,7 @@ stages:
     - src/reprolib/pipeline/__init__.py
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -1422,6 +1445,7 @@ stages:
     - src/reprolib/pipeline/artifacts.py
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/benchmark.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
@@ -1463,6 +1487,7 @@ stages:
     - src/reprolib/pipeline/atomic.py
     - src/reprolib/pipeline/claims.py
     - src/reprolib/pipeline/deps.py
+    - src/reprolib/pipeline/executor.py
     - src/reprolib/pipeline/npz.py
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py

@@ -49,7 +49,9 @@ r1_40_cartpole_more_data:
 # batch 256 and ~2 ms at batch 32. Per model: today's recipe 2940 steps (~10 s), all pairs 5880 (~20 s), 1000
 # trajectories 29310 (~100 s), the anchor recipe 62500 (~125 s); 21 models (7 data x recipe pairs x 3 seeds) take
 # ~1200 s to train, new LQR datasets ~1 min, evaluations ~2 min: ~25 min in one process, ~15 min on 2 cores (executor tasks)
-# (about twice that if the cores are shared). Not resumable; within the 60-minute budget.
+# (about twice that if the cores are shared). The NN side (nn_anchor): ~1.3 s per search at the 3200 cap, 16-search
+# samples stable at depths 0 and 1 ~0.69 (~145 draws per split), depth 5 0 of 16 (recorded unbuildable after its
+# 4 x 100 draws): ~800 searches, ~10 min on 2 cores; its CMA-ES chunks are resumable (data/.partial/r1_ablation).
 r1_50_cartpole_ablation:
   seed: 0
   n_seeds: 3

@@ -58,6 +58,24 @@ def test_run_writes_named_artifacts_with_provenance(tmp_path):
     assert len(run.written) == 6
 
 
+@pytest.mark.parametrize("backend", ["serial", "processes", "ray"])
+def test_provenance_records_the_executor_backend_of_the_environment(tmp_path, monkeypatch, backend):
+    monkeypatch.setenv("REPROLIB_EXECUTOR", backend)
+    monkeypatch.setenv("RAY_ADDRESS", "10.0.0.1:6379")
+    run = Run("notebooks/r1/10_cartpole_lqr.ipynb", {"seed": 7}, seed=7, root=tmp_path)
+    run.table(pd.DataFrame({"a": [1.0]}), "r1_test_table")
+    executor = json.loads((tmp_path / "reports/tables/r1_test_table.csv.prov.json").read_text())["executor"]
+    assert executor["backend"] == backend and executor["cpus"] >= 1
+    assert executor["ray_address"] == ("10.0.0.1:6379" if backend == "ray" else None)
+
+
+def test_an_unknown_executor_backend_stops_a_run_before_any_work(tmp_path, monkeypatch):
+    monkeypatch.setenv("REPROLIB_EXECUTOR", "dask")
+    with pytest.raises(ValueError, match=r"unknown executor backend 'dask'.*allowed: serial, processes, ray"):
+        Run("notebooks/r1/10_cartpole_lqr.ipynb", {"seed": 7}, seed=7, root=tmp_path)
+    assert not (tmp_path / "reports").exists()
+
+
 def test_a_published_table_shows_the_paper_and_the_ratio_in_its_markdown(tmp_path):
     run = Run("notebooks/r1/30_cartpole_models.ipynb", {}, seed=0, root=tmp_path)
     ours = pd.DataFrame({"depth": [0, 7], "n_params": [31, 211], "eval_set": ["test", "test"], "mse": [1.678, 2.0],

@@ -57,3 +57,45 @@ def test_an_unknown_backend_stops_the_stage_naming_the_allowed_ones(monkeypatch)
     monkeypatch.setenv(executor.ENV_VAR, "threads")
     with pytest.raises(ValueError, match="serial, processes, ray"):
         ablation.fit_all(jobs(), "fits", progress=False)
+
+
+@pytest.mark.parametrize("backend", ["serial", "processes", "ray"])
+def test_cma_es_chunks_are_executor_tasks_with_the_same_datasets_on_every_backend(monkeypatch, tmp_path, backend):
+    """r1/20, r1/40, r1/50 and r1/60 search in chunks through ``run_chunks``: n_workers > 1 hands them to the
+    executor, whose backend changes nothing in the dataset (the in-process n_workers = 1 path is the reference)."""
+    from reprolib.policies.trajectories import generate_nn_dataset
+
+    tiny = dict(horizon=30, popsize=6, max_iter=3, progress=False)
+    reference = generate_nn_dataset(1, 4, seed=11, n_workers=1, chunk_size=2, **tiny)
+    monkeypatch.setenv(executor.ENV_VAR, backend)
+    if backend == "ray":
+        ray = pytest.importorskip("ray")
+        monkeypatch.delenv("RAY_ADDRESS", raising=False)
+        monkeypatch.setenv("RAY_USAGE_STATS_ENABLED", "0")
+        ray.init(num_cpus=2, object_store_memory=100 * 1024**2, include_dashboard=False, log_to_driver=False)
+    try:
+        ds = generate_nn_dataset(1, 4, seed=11, n_workers=2, chunk_size=2, cache_dir=tmp_path, **tiny)
+    finally:
+        if backend == "ray":
+            ray.shutdown()
+    for key in ("theta", "initial_states", "states", "actions", "cost"):
+        assert np.asarray(ds[key]).tobytes() == np.asarray(reference[key]).tobytes(), key
+    assert len(list(tmp_path.glob("*.npz"))) == 2          # each task saved its own chunk
+
+
+def test_a_failing_cma_es_chunk_names_itself_after_the_others_saved_theirs(monkeypatch, tmp_path):
+    from reprolib.policies import trajectories
+
+    monkeypatch.setenv(executor.ENV_VAR, "serial")
+    search = trajectories.search_policies
+
+    def fail_on_seed_block(depth, seeds, **kwargs):
+        if seeds[0] == trajectories.run_seeds(11, 4)[2]:
+            raise FloatingPointError("simulated divergence")
+        return search(depth, seeds, **kwargs)
+
+    monkeypatch.setattr(trajectories, "search_policies", fail_on_seed_block)
+    with pytest.raises(executor.TaskError, match="FloatingPointError") as failed:
+        trajectories.generate_nn_dataset(1, 4, seed=11, n_workers=2, chunk_size=2, cache_dir=tmp_path,
+                                         horizon=30, popsize=6, max_iter=3, progress=False)
+    assert list(failed.value.failures) == [1] and len(list(tmp_path.glob("*.npz"))) == 1

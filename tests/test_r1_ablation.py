@@ -2,6 +2,7 @@
 readings relate as they must, and every variant carries every metric name the R1 cartpole claims' rules read."""
 import dataclasses
 import string
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -222,3 +223,55 @@ def test_nn_anchor_variant_measures_the_nn_names_and_carries_the_rest(root):
     search = ablation.nn_anchor_search(params)
     assert search["policy"] == "nn_anchor" and search["objective"] == "lqr_cost"
     assert search["cma_options"]["maxfevals"] == params.nn_anchor_maxfevals
+
+
+def test_generate_reports_its_draws_when_too_few_are_stable():
+    # zero gains: no policy, the pole falls every time -- nothing is stable
+    params = r1_20.CartpoleTrajectoriesParams(n_train=4, n_test=4, lqr_gain_low=0.0, lqr_gain_high=0.0)
+    with pytest.raises(r1_20.TooFewStable, match=r"lqr train: 0 of the 4 .* after 6 draws") as short:
+        r1_20.generate(params, "lqr", "train", max_rounds=10, max_draws=6)
+    assert short.value.draws == r1_20.Draws(6, 0)
+    with pytest.raises(r1_20.TooFewStable, match="after 3 rounds"):
+        r1_20.generate(params, "lqr", "train", max_rounds=3)
+    with pytest.raises(ValueError, match="max_draws"):
+        r1_20.generate(params, "lqr", "train", max_draws=0)
+    # a cap that is not reached changes nothing
+    ok = r1_20.CartpoleTrajectoriesParams(n_train=5, n_test=5)
+    capped, _, draws = r1_20.generate(ok, "lqr", "train", max_draws=1000)
+    plain, _, _ = r1_20.generate(ok, "lqr", "train")
+    np.testing.assert_array_equal(capped["states"], plain["states"])
+    assert draws.drawn >= 5
+
+
+def test_an_unbuildable_nn_anchor_depth_is_recorded_with_its_share_not_raised(tmp_path, monkeypatch, root):
+    base = r1_20.CartpoleTrajectoriesParams(n_train=4, n_test=3)
+    monkeypatch.setattr(ablation, "load_split", lambda root, name, split: None)
+    monkeypatch.setattr(ablation, "r1_20_params", lambda root, today: base)
+    calls, saved = [], []
+
+    def fake_generate(params, name, split, stream, max_rounds, search, cache_dir, max_draws):
+        calls.append((name, split, Path(cache_dir), max_draws))
+        if name == "nn_d5":
+            raise r1_20.TooFewStable("short", r1_20.Draws(max_draws, 1))
+        return generate_lqr_dataset(params.n_train if split == "train" else params.n_test, 0), 0.0, r1_20.Draws(10, 8)
+
+    monkeypatch.setattr(ablation, "generate", fake_generate)
+    params = ablation.CartpoleAblationParams(n_seeds=3)
+    sets, record = ablation.build_nn_anchor_datasets(params, tmp_path, save=lambda rel, ds: saved.append(rel))
+    assert sorted(sets) == [0, 1] and record["buildable_d5"] == 0 and record["buildable_d1"] == 1
+    assert record["n_drawn_d5_train"] == ablation.NN_ANCHOR_MAX_DRAWS * 4
+    assert record["share_stable_drawn_d5_train"] == pytest.approx(1 / (ablation.NN_ANCHOR_MAX_DRAWS * 4))
+    assert ("nn_d5", "test") not in [c[:2] for c in calls]          # the other split is not drawn
+    assert not any("d5" in rel for rel in saved) and len(saved) == 4
+    assert all(c[2].parent == tmp_path / "data/.partial/r1_ablation" for c in calls)
+    # its metrics are NaN under the variant's names, never r1/30's values; the table shows its draws
+    r1_30 = ablation.read_json(root / ablation.R1_30_METRICS)
+    results = {d: [{"mse_t": {"test": np.full(250, (d + 1) * 1e-3 * (k + 1)), "train": np.full(250, (d + 1) * 5e-4 * (k + 1)),
+                              "zero_raw": np.full(250, 2e-3)}} for k in range(3)] for d in sets}
+    m = ablation.nn_anchor_metrics(results, r1_30, params)
+    assert np.isnan(m["mse_traj_nn_d5_test"]) and np.isnan(m["mse_traj_nn_d5_test_ci_low"])
+    assert np.isnan(m["mse_test_depth_spearman"]) and m["min_nn_test_over_train"] == pytest.approx(2.0)
+    table = ablation.nn_anchor_table({f"nn_anchor__{k}": v for k, v in m.items()}, r1_30, sets, record)
+    d5 = table[(table.depth == 5) & (table.source == "measured here")].iloc[0]
+    assert d5.buildable == 0 and d5.n_train == 0 and d5.n_drawn_train == 16 and np.isnan(d5.mse_test)
+    ablation.clear_partial(tmp_path)                                  # absent: no error

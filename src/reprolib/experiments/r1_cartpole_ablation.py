@@ -57,6 +57,7 @@ import inspect
 import json
 import math
 import re
+import shutil
 import time
 from pathlib import Path
 from typing import Annotated
@@ -78,7 +79,7 @@ from ..policies.lqr import lqr_gain
 from ..policies.nn import DEPTHS, n_params
 from ..policies.trajectories import dataset_policy, long_run_stable, validate_dataset
 from .r1_cartpole_models import HORIZON, evaluation, summary, trajectory_variance
-from .r1_cartpole_trajectories import CartpoleTrajectoriesParams, generate, load_split, select
+from .r1_cartpole_trajectories import PARTIAL, CartpoleTrajectoriesParams, TooFewStable, generate, load_split, select
 
 DATA_DIR = "data/r1/ablation"
 PROTOCOL_CSV = "data/r1_protocol.csv"
@@ -120,6 +121,10 @@ NN_SEARCH_COST = ("variant nn_anchor: depths 0, 1, 5 with a maxfevals cap per se
                   "uncapped pycma would run about 1e6 iterations per search, about a month here")
 NN_ANCHOR_DEPTHS = (0, 1, 5)
 NN_ANCHOR_STREAM = 2        # r1_cartpole_trajectories.class_seed stream (0: r1/20's datasets, 1: r1/40's)
+#: Draws per needed trajectory before an nn_anchor depth is recorded as unbuildable: a split whose stable share
+#: stays under 1 / 4 of its draws (measured at the 3200 cap, 16 searches each: depths 0 and 1 about 0.69, depth 5
+#: 0 of 16) costs 4 x n searches, not MAX_ROUNDS rounds (the failed first run: 60 rounds of depth 5, nothing kept).
+NN_ANCHOR_MAX_DRAWS = 4
 #: The NN names measured by the nn_anchor variant (the others are r1/30's, carried over).
 NN_MEASURED = tuple(f"mse_traj_nn_d{d}_{s}" for d in NN_ANCHOR_DEPTHS for s in ("test", "train")) + tuple(
     f"zero_theta_ratio_nn_d{d}" for d in NN_ANCHOR_DEPTHS) + ("min_nn_test_over_train", "mse_test_depth_spearman")
@@ -310,24 +315,52 @@ def nn_anchor_search(params: CartpoleAblationParams) -> dict:
 
 def build_nn_anchor_datasets(params: CartpoleAblationParams, root: Path | str, save=None) -> tuple[dict, dict]:
     """The nn_anchor variant's datasets ``{depth: {split: ds}}`` (module docstring) and a record: generation
-    seconds (keys ``nn_anchor_d<depth>``) and the stable share of the draws (``share_stable_drawn_d<depth>_<split>``,
-    100 s re-roll as r1/20); ``save(relative_path, ds)`` stores each under ``data/r1/ablation/``."""
+    seconds (keys ``nn_anchor_d<depth>``), the stable share of the draws (``share_stable_drawn_d<depth>_<split>``,
+    100 s re-roll as r1/20), the draws (``n_drawn_d<depth>_<split>``) and ``buildable_d<depth>`` (1 or 0).
+
+    A depth is *unbuildable* when a split finds fewer than ``n`` stable trajectories in
+    :data:`NN_ANCHOR_MAX_DRAWS` x ``n`` draws (:class:`TooFewStable`): its share is recorded, its other split is
+    not drawn, and it is left out of ``sets`` (no model, NaN metrics) -- a measured outcome, not a failure.
+    ``save(relative_path, ds)`` stores each built dataset under ``data/r1/ablation/``. Resumable: completed
+    CMA-ES chunks are kept under ``<root>/data/.partial/r1_ablation/`` until :func:`clear_partial`.
+    """
     today = {split: load_split(root, "lqr", split) for split in ("train", "test")}
     base = r1_20_params(root, today)
-    sets, seconds = {}, {}
+    sets, record = {}, {}
     for depth in NN_ANCHOR_DEPTHS:
         start = time.perf_counter()
-        sets[depth] = {}
+        built = {}
         for split in ("train", "test"):
-            ds, _, draws = generate(base, f"nn_d{depth}", split, NN_ANCHOR_STREAM, max_rounds=MAX_ROUNDS,
-                                    search=nn_anchor_search(params))
-            sets[depth][split] = ds
-            seconds[f"share_stable_drawn_d{depth}_{split}"] = draws.stable / draws.drawn
-        seconds[f"nn_anchor_d{depth}"] = time.perf_counter() - start
-        if save is not None:
-            for split, ds in sets[depth].items():
-                save(f"{DATA_DIR}/nn_anchor_d{depth}_{split}.npz", ds)
-    return sets, seconds
+            n = base.n_train if split == "train" else base.n_test
+            try:
+                built[split], _, draws = generate(
+                    base, f"nn_d{depth}", split, NN_ANCHOR_STREAM, max_rounds=MAX_ROUNDS, search=nn_anchor_search(params),
+                    cache_dir=partial_dir(root) / f"nn_anchor_d{depth}_{split}", max_draws=NN_ANCHOR_MAX_DRAWS * n)
+            except TooFewStable as short:
+                draws = short.draws
+            record[f"share_stable_drawn_d{depth}_{split}"] = draws.stable / draws.drawn
+            record[f"n_drawn_d{depth}_{split}"] = draws.drawn
+            if split not in built:
+                break
+        record[f"buildable_d{depth}"] = int(len(built) == 2)
+        record[f"nn_anchor_d{depth}"] = time.perf_counter() - start
+        if len(built) == 2:
+            sets[depth] = built
+            if save is not None:
+                for split, ds in built.items():
+                    save(f"{DATA_DIR}/nn_anchor_d{depth}_{split}.npz", ds)
+    return sets, record
+
+
+def partial_dir(root: Path | str) -> Path:
+    """Where the nn_anchor searches keep their completed CMA-ES chunks (outside the stage's DVC outputs,
+    which ``dvc repro`` deletes before a run; see ``r1_cartpole_trajectories.PARTIAL``)."""
+    return Path(root) / PARTIAL / "r1_ablation"
+
+
+def clear_partial(root: Path | str) -> None:
+    """Remove the chunk cache once every output of the stage is written (the notebook's last step)."""
+    shutil.rmtree(partial_dir(root), ignore_errors=True)
 
 
 def today_reproduced(root: Path | str) -> bool:
@@ -472,18 +505,24 @@ def variant_metrics(v: Variant, runs: list[dict], train: dict, test: dict, r1_30
 
 def nn_anchor_metrics(results: dict, r1_30: dict, params: CartpoleAblationParams) -> dict:
     """The nn_anchor variant's full metric set (un-prefixed names): :data:`NN_MEASURED` with CIs from
-    ``results`` (:func:`run_nn_anchor_models`), every other r1/30 name carried over."""
+    ``results`` (:func:`run_nn_anchor_models`), every other r1/30 name carried over. An unbuildable depth
+    (absent from ``results``) gets NaN for its measured names -- never r1/30's value under this variant's
+    name; the depth summaries (min test / train, Spearman over depths) use the built depths, NaN below 2 / 3."""
     m = {}
-    for d, runs in results.items():
-        t, tr, z = ([r["mse_t"][k] for r in runs] for k in ("test", "train", "zero_raw"))
-        for name, stats in ((f"mse_traj_nn_d{d}_test", _summary(t, "sum", params)),
-                            (f"mse_traj_nn_d{d}_train", _summary(tr, "sum", params)),
-                            (f"zero_theta_ratio_nn_d{d}", _ratio(z, t, params))):
+    for d in NN_ANCHOR_DEPTHS:
+        names = (f"mse_traj_nn_d{d}_test", f"mse_traj_nn_d{d}_train", f"zero_theta_ratio_nn_d{d}")
+        if d not in results:
+            m.update({f"{name}{suffix}": np.nan for name in names for suffix in ("",) + tuple(f"_{c}" for c in CI)})
+            continue
+        t, tr, z = ([r["mse_t"][k] for r in results[d]] for k in ("test", "train", "zero_raw"))
+        for name, stats in zip(names, (_summary(t, "sum", params), _summary(tr, "sum", params), _ratio(z, t, params))):
             m[name] = stats["value"]
             m.update({f"{name}_{c}": stats[c] for c in CI})
-    depths = sorted(results)
-    m["min_nn_test_over_train"] = min(m[f"mse_traj_nn_d{d}_test"] / m[f"mse_traj_nn_d{d}_train"] for d in depths)
-    m["mse_test_depth_spearman"] = float(scipy.stats.spearmanr(depths, [m[f"mse_traj_nn_d{d}_test"] for d in depths]).statistic)
+    depths = [d for d in NN_ANCHOR_DEPTHS if d in results]
+    ratios = [m[f"mse_traj_nn_d{d}_test"] / m[f"mse_traj_nn_d{d}_train"] for d in depths]
+    m["min_nn_test_over_train"] = min(ratios) if len(depths) >= 2 else np.nan
+    m["mse_test_depth_spearman"] = (float(scipy.stats.spearmanr(depths, [m[f"mse_traj_nn_d{d}_test"] for d in depths]).statistic)
+                                    if len(depths) >= 3 else np.nan)
     for name, value in r1_30.items():
         m.setdefault(name, value)
     return {k: float(val) for k, val in m.items()}
@@ -491,7 +530,9 @@ def nn_anchor_metrics(results: dict, r1_30: dict, params: CartpoleAblationParams
 
 def nn_anchor_table(metrics: dict, r1_30: dict, sets: dict, record: dict) -> pd.DataFrame:
     """Per depth: today's NN class (r1/30) beside the anchor-style class (measured here), test and training
-    MSE (eq. 21 summed over the 250 steps, mean over seeds, CI over seeds), test / train, no-policy / normal."""
+    MSE (eq. 21 summed over the 250 steps, mean over seeds, CI over seeds), test / train, no-policy / normal.
+    ``buildable`` 0: the anchor-style searches found too few stable policies (:func:`build_nn_anchor_datasets`);
+    its draws and stable share are shown, its MSEs are empty."""
     rows = []
     for d in NN_ANCHOR_DEPTHS:
         rows.append({"policy_class": "today (tanh, unbounded force, sep-CMA-ES, eq. 17 + cost-to-go)", "depth": d,
@@ -500,10 +541,11 @@ def nn_anchor_table(metrics: dict, r1_30: dict, sets: dict, record: dict) -> pd.
                      "zero_theta_ratio": r1_30.get(f"zero_theta_ratio_nn_d{d}", np.nan)})
         g = lambda k: metrics[f"nn_anchor__{k}"]
         rows.append({"policy_class": "nn_anchor (ReLU, 10 N x clip, full CMA-ES, plain eq. 17)", "depth": d,
-                     "n_params": n_params(d), "source": "measured here",
-                     "n_train": len(sets[d]["train"]["theta"]), "n_test": len(sets[d]["test"]["theta"]),
-                     "share_stable_drawn_train": record[f"share_stable_drawn_d{d}_train"],
-                     "share_stable_drawn_test": record[f"share_stable_drawn_d{d}_test"],
+                     "n_params": n_params(d), "source": "measured here", "buildable": record[f"buildable_d{d}"],
+                     "n_train": len(sets[d]["train"]["theta"]) if d in sets else 0,
+                     "n_test": len(sets[d]["test"]["theta"]) if d in sets else 0,
+                     **{f"{c}_{split}": record.get(f"{c}_d{d}_{split}", np.nan)
+                        for c in ("n_drawn", "share_stable_drawn") for split in ("train", "test")},
                      "mse_test": g(f"mse_traj_nn_d{d}_test"), "mse_test_ci_low": g(f"mse_traj_nn_d{d}_test_ci_low"),
                      "mse_test_ci_high": g(f"mse_traj_nn_d{d}_test_ci_high"), "mse_train": g(f"mse_traj_nn_d{d}_train"),
                      "zero_theta_ratio": g(f"zero_theta_ratio_nn_d{d}")})

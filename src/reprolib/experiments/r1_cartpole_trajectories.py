@@ -68,8 +68,23 @@ class Draws(NamedTuple):
     stable: int
 
 
+class TooFewStable(RuntimeError):
+    """:func:`generate` ran out of rounds or draws before it had ``n`` stable trajectories.
+
+    ``draws``: the :class:`Draws` of every round it ran (``draws.stable < n``), so a caller can record the
+    stable share of a dataset that could not be built instead of losing it."""
+
+    def __init__(self, message: str, draws: Draws):
+        super().__init__(message)
+        self.draws = draws
+
+    def __reduce__(self):
+        return type(self), (str(self), self.draws)
+
+
 def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 10,
-             cache_dir: Path | str | None = None, search: dict | None = None) -> tuple[dict, float, Draws]:
+             cache_dir: Path | str | None = None, search: dict | None = None,
+             max_draws: int | None = None) -> tuple[dict, float, Draws]:
     """One dataset of asymptotically stable trajectories, the wall-clock seconds it took and its :class:`Draws`.
 
     R1 trains and evaluates on asymptotically stable trajectories only (section 5.2.1). Trajectories
@@ -80,8 +95,11 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
     chunk cache of :func:`~reprolib.policies.trajectories.generate_nn_dataset` (every round's chunks
     are keyed by the round's seed, so they share it); LQR rounds are one cheap rollout, not cached.
     ``search``: the NN searches' settings (``generate_nn_dataset``'s keywords, e.g. ``policy="nn_anchor"``)
-    in place of ``params``' popsize and max_iter.
+    in place of ``params``' popsize and max_iter. ``max_draws``: a cap on the trajectories drawn over all
+    rounds (None: only ``max_rounds`` limits them). Raises :class:`TooFewStable` when either limit is hit first.
     """
+    if max_draws is not None and max_draws < 1:
+        raise ValueError(f"max_draws must be None or >= 1, got {max_draws}")
     n = params.n_train if split == "train" else params.n_test
     seed = class_seed(params.seed, name, split, stream)
     start = time.perf_counter()
@@ -91,6 +109,10 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
         if missing <= 0:
             break
         count = n if round_ == 0 else missing + missing // 2 + 1  # over-draw later rounds a little
+        if max_draws is not None:
+            if drawn >= max_draws:
+                break
+            count = min(count, max_draws - drawn)
         round_seed = run_seeds(seed, round_ + 1)[round_]
         if name == "lqr":
             ds = generate_lqr_dataset(count, round_seed, low=params.lqr_gain_low, high=params.lqr_gain_high)
@@ -102,8 +124,10 @@ def generate(params, name: str, split: str, stream: int = 0, max_rounds: int = 1
         drawn += count
         stable += int(is_stable.sum())
         kept.append(select(ds, is_stable))
-    else:
-        raise RuntimeError(f"{name} {split}: fewer than {n} stable trajectories after {max_rounds} rounds")
+    if stable < n:
+        limit = f"{max_rounds} rounds" if max_draws is None or drawn < max_draws else f"{drawn} draws (max_draws)"
+        raise TooFewStable(f"{name} {split}: {stable} of the {n} stable trajectories needed after {limit}",
+                           Draws(drawn, stable))
     ds = {k: np.concatenate([part[k] for part in kept])[:n] if k in ARRAY_KEYS else kept[0][k] for k in kept[0]}
     ds["seed"] = seed
     return ds, time.perf_counter() - start, Draws(drawn, stable)

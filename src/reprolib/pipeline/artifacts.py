@@ -31,6 +31,7 @@ import pandas as pd
 import yaml
 
 from .atomic import atomic_path
+from .executor import backend_name
 from .npz import write_npz
 from .paper_values import paper_beside_ours, published_layout
 from .provenance import PROJECT_ROOT, provenance_record
@@ -113,6 +114,7 @@ class Run:
     def __init__(self, notebook: str, params, seed: int | None, root: Path | str = ".", suffix: str = ""):
         if suffix and not re.fullmatch(r"_[a-z0-9_]+", suffix):
             raise ValueError(f"suffix must be '' or '_' followed by lower-case letters, digits, '_'; got {suffix!r}")
+        backend_name()   # an unknown $REPROLIB_EXECUTOR stops the run here, before any work, not at its first task
         self.notebook = str(notebook)
         self.suffix = suffix
         self.name = stage_name(notebook) + suffix

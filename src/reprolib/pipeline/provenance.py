@@ -8,10 +8,12 @@ import platform
 import subprocess
 from pathlib import Path
 
+from .executor import executor_provenance
+
 # Libraries whose versions are recorded with every artifact.
 TRACKED_LIBRARIES = (
     "reprolib", "numpy", "scipy", "pandas", "torch", "gymnasium", "cma", "pybullet",
-    "matplotlib", "stable-baselines3", "torch-geometric", "papermill",
+    "matplotlib", "stable-baselines3", "torch-geometric", "papermill", "ray",
 )
 
 
@@ -52,7 +54,9 @@ def machine() -> str:
 
 
 def provenance_record(notebook: str, params, seed: int | None, wall_time_s: float) -> dict:
-    """One JSON-able record; ``params`` is a dataclass (or dict) of the run's parameters."""
+    """One JSON-able record; ``params`` is a dataclass (or dict) of the run's parameters. ``executor``: the
+    backend of ``$REPROLIB_EXECUTOR`` the run's independent tasks used (:func:`~reprolib.pipeline.executor.executor_provenance`),
+    recorded, never a parameter: switching backend does not change a result, so it must not rerun a stage."""
     if dataclasses.is_dataclass(params):
         params = dataclasses.asdict(params)
     return {
@@ -63,5 +67,6 @@ def provenance_record(notebook: str, params, seed: int | None, wall_time_s: floa
         "wall_time_s": round(wall_time_s, 3),
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": machine(),
+        "executor": executor_provenance(),
         "libraries": library_versions(),
     }

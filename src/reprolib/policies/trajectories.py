@@ -13,9 +13,9 @@ Each NN trajectory comes from its own CMA-ES run (:func:`reprolib.policies.cmaes
 with its own seed and initial state; each LQR trajectory from its own perturbed gain
 (:func:`reprolib.policies.lqr.sample_lqr_gains`) and initial state. Run k's seed is
 ``SeedSequence(seed).spawn(n)[k].generate_state(1)[0]``, so the dataset depends only on ``seed``
-(and the settings), never on ``n_workers`` or scheduling: runs are grouped in fixed chunks of
-``chunk_size`` (stepped in lockstep, one batched rollout per generation) that are handed to worker
-processes.
+(and the settings), never on ``n_workers``, the executor backend or scheduling: runs are grouped in
+fixed chunks of ``chunk_size`` (stepped in lockstep, one batched rollout per generation) that are
+tasks of :func:`reprolib.pipeline.executor.run_tasks` (:func:`run_chunks`).
 
 Resumability: with ``cache_dir``, :func:`generate_nn_dataset` saves each completed chunk there
 (atomically, by the worker that computed it) and reuses it on the next call. A chunk file is named
@@ -26,10 +26,8 @@ to an uninterrupted one. Removing the cache once the dataset is saved is the cal
 """
 from __future__ import annotations
 
-import concurrent.futures
 import hashlib
 import json
-import multiprocessing
 import sys
 from pathlib import Path
 
@@ -38,6 +36,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..envs.cartpole import CartPoleParams, failed, linearize, rollout, sample_initial_states
+from ..pipeline.executor import run_tasks
 from ..pipeline.npz import check_schema, read_npz, write_npz
 from .cmaes import S0_SCALE, search_policies, trajectory_cost
 from .lqr import lqr_gain, sample_lqr_gains
@@ -93,26 +92,28 @@ def _read_chunk(path: Path) -> tuple:
 
 
 def run_chunks(fn, chunks, n_workers: int, desc: str, progress: bool):
-    """``[fn(*args) for args in chunks]``, in ``n_workers`` processes (1: in-process), with a tqdm bar."""
+    """``[fn(*args) for args in chunks]`` with a tqdm bar. ``n_workers`` 1 (or a single chunk): in this
+    process, in order, an exception propagating as raised. Otherwise each chunk is one task of
+    :func:`reprolib.pipeline.executor.run_tasks` on the backend of ``$REPROLIB_EXECUTOR`` (one CPU each;
+    the pool is the executor's, so ``n_workers`` > 1 only allows parallelism); a failing chunk raises
+    :class:`~reprolib.pipeline.executor.TaskError` once the others have run (and saved their chunk files)."""
     if isinstance(n_workers, bool) or not isinstance(n_workers, (int, np.integer)) or n_workers < 1:
         raise ValueError(f"n_workers must be an int >= 1, got {n_workers!r}")
-    total = sum(len(args[1]) for args in chunks)
-    out = [None] * len(chunks)
     if n_workers == 1 or len(chunks) <= 1:
-        with tqdm(total=total, desc=desc, disable=not progress) as bar:
+        out = [None] * len(chunks)
+        with tqdm(total=sum(len(args[1]) for args in chunks), desc=desc, disable=not progress) as bar:
             for i, args in enumerate(chunks):
                 out[i] = fn(*args)
                 bar.update(len(args[1]))
         return out
-    context = multiprocessing.get_context("spawn")  # no fork of a threaded parent (tqdm's monitor)
-    with concurrent.futures.ProcessPoolExecutor(min(n_workers, len(chunks)), mp_context=context) as pool:
-        futures = {pool.submit(fn, *args): i for i, args in enumerate(chunks)}
-        with tqdm(total=total, desc=desc, disable=not progress) as bar:
-            for future in concurrent.futures.as_completed(futures):
-                i = futures[future]
-                out[i] = future.result()
-                bar.update(len(chunks[i][1]))
-    return out
+    return run_tasks(_call_chunk, [(fn, args) for args in chunks], cpus_per_task=1, desc=f"{desc} (chunks)",
+                     progress=progress)
+
+
+def _call_chunk(spec: tuple):
+    """One executor task of :func:`run_chunks`: ``fn(*args)`` (top level, so workers can import it)."""
+    fn, args = spec
+    return fn(*args)
 
 
 def generate_nn_dataset(depth: int, n: int, seed: int, n_workers: int = 2, horizon: int = 250,
