@@ -41,6 +41,7 @@ r1_60_reacher_trajectories:
   n_train: 3
   n_test: 3
   max_iter: 4
+  chunk_size: 2      # two CMA-ES chunks per dataset: executor tasks (tests/test_quick_pipeline.py reruns it on ray)
 
 r1_65_reacher_models:
   n_seeds: 1

@@ -123,6 +123,26 @@ def test_forced_rerun_of_one_stage_per_report_is_byte_identical(repo):
     assert not changed, f"result artifacts changed on a rerun with the same seed: {changed}"
 
 
+def test_a_stage_on_the_ray_backend_writes_the_artifacts_of_the_default_backend(repo):
+    """Issue 16: r1_60's CMA-ES chunks are executor tasks (two per dataset in the quick profile); rerun on a real
+    local Ray (``ray.init`` with the machine's CPUs, not ``local_mode``), every result table, metric and dataset
+    is byte-identical to the default ``processes`` run, and the provenance says which backend ran."""
+    pytest.importorskip("ray")
+    name = "r1_60_reacher_trajectories"
+    assert yaml.safe_load((repo / "params-quick.yaml").read_text())[name]["chunk_size"] == 2
+    before = _digests(repo, [name])
+    env = dict(_env(repo), REPROLIB_EXECUTOR="ray", RAY_USAGE_STATS_ENABLED="0")
+    env.pop("RAY_ADDRESS", None)
+    result = subprocess.run(["dvc", "repro", "--force", "--single-item", name], cwd=repo, env=env,
+                            capture_output=True, text=True)
+    assert result.returncode == 0, f"{name} on ray failed:\n{result.stdout[-4000:]}\n{result.stderr[-4000:]}"
+    after = _digests(repo, [name])
+    changed = [f for f in before if before[f] != after[f]]
+    assert not changed, f"the ray backend changed result artifacts: {changed}"
+    table = stage(name).table_files(timing=False)[0]
+    assert json.loads((repo / (table + ".prov.json")).read_text())["executor"]["backend"] == "ray"
+
+
 def _changed(repo: Path) -> set[str]:
     return set(json.loads(_run(repo, "dvc", "status", "--json").stdout or "{}"))
 
