@@ -99,3 +99,57 @@ def test_a_failing_cma_es_chunk_names_itself_after_the_others_saved_theirs(monke
         trajectories.generate_nn_dataset(1, 4, seed=11, n_workers=2, chunk_size=2, cache_dir=tmp_path,
                                          horizon=30, popsize=6, max_iter=3, progress=False)
     assert list(failed.value.failures) == [1] and len(list(tmp_path.glob("*.npz"))) == 1
+
+
+def _study_bytes(curves: dict) -> dict:
+    return {key: [np.asarray(run["mse_t"]).tobytes() for run in runs] for key, runs in curves.items()}
+
+
+def test_r1_model_studies_are_executor_tasks_with_the_same_curves_on_serial_and_processes(monkeypatch):
+    """r1/30's and r1/65's model seeds (trajectory, one-step, ensemble members) run as executor tasks."""
+    from reprolib.experiments import r1_cartpole_models as models
+    from reprolib.models.trajectory import TrajectoryConfig as Config
+    from reprolib.policies.trajectories import dataset_policy
+
+    data = {"lqr": {"train": generate_lqr_dataset(4, 1), "test": generate_lqr_dataset(3, 2)}}
+    scalers = {"lqr": fit_minmax(data["lqr"]["train"]["states"])}
+    config = Config(epochs=1, hidden=(16,))
+    params = models.CartpoleModelsParams(ensemble_size=2)
+    calls, real = [], models.run_tasks
+    monkeypatch.setattr(models, "run_tasks", lambda fn, specs, **kw: calls.append(kw["desc"]) or real(fn, specs, **kw))
+    out = {}
+    for backend in ("serial", "processes"):
+        monkeypatch.setenv(executor.ENV_VAR, backend)
+        curves = models.train_and_evaluate(data, scalers, ("lqr",), [0, 1], config)
+        curves.update(models.one_step_study(data, scalers, "lqr", [0, 1], 1, dataset_policy))
+        ensemble = models.ensemble_study(data["lqr"], scalers["lqr"], config, params)
+        out[backend] = (_study_bytes(curves), ensemble["member_mse"].tobytes(), ensemble["ensemble_mse"])
+    assert out["serial"] == out["processes"]
+    assert calls == ["trajectory models", "one-step models", "ensemble members"] * 2
+    keys = list(_study_bytes(curves))
+    assert keys == [("trajectory", "lqr", "train"), ("trajectory", "lqr", "test"), ("trajectory_zero_theta", "lqr", "test"),
+                    ("one_step_open_loop", "lqr", "train"), ("one_step_closed_loop", "lqr", "train"),
+                    ("one_step_open_loop", "lqr", "test"), ("one_step_closed_loop", "lqr", "test")]
+    assert all(len(runs) == 2 for runs in out["serial"][0].values())
+
+
+def test_r3_a3c_runs_are_executor_tasks_deterministic_with_one_worker(monkeypatch, tmp_path):
+    """r3/20, r3/30, r3/50 (train_runs) and r3/60 (train_variants) hand each A3C run to the executor with
+    cpus_per_task = its A3C workers; one worker: the same episodes on serial and processes; two workers
+    (A3C's own processes inside an executor task) run too."""
+    from reprolib.experiments import r3_a3c_stability as stability
+    from reprolib.experiments import r3_path_following as rpf
+
+    spec = rpf.SPECS["ship_straight"]
+    out = {}
+    for backend in ("serial", "processes"):
+        monkeypatch.setenv(executor.ENV_VAR, backend)
+        records = rpf.train_runs([(spec, 0, 2), (spec, 1, 2)], 1, tmp_path / backend, snapshot_every=1, progress=False)
+        assert list(records) == [("ship_straight", 0), ("ship_straight", 1)]
+        results = {k: rpf.split_timing(r, rpf.EPISODE_TIMING, rpf.RECORD_KEYS)[0] for k, r in records.items()}
+        out[backend] = {k: r.to_csv(index=False) for k, r in results.items()}
+        assert (rpf.run_dir(tmp_path / backend, "ship_straight", 1) / "episodes.csv").exists()
+    assert out["serial"] == out["processes"]
+    params = stability.StabilityParams(variants=["table1"], n_seeds=1, episodes=2, n_workers=2)
+    runs = stability.train_variants(params, progress=False)
+    assert set(runs.variant) == {"table1"} and len(runs) == 2

@@ -21,7 +21,6 @@ import scipy.stats
 from typing import Annotated
 
 from pydantic import Field, NonNegativeInt, PositiveInt
-from tqdm.auto import tqdm
 
 from ..analysis.prediction_metrics import (
     bootstrap_ci, fit_minmax, per_step_mse, per_trajectory_errors, percentile_band, zeros_baseline,
@@ -29,6 +28,7 @@ from ..analysis.prediction_metrics import (
 from ..envs.cartpole import CartPoleParams
 from ..models.one_step import OneStepConfig, rollout_closed_loop, rollout_open_loop, train_one_step
 from ..models.trajectory import TrajectoryConfig, predict, predict_ensemble, train_trajectory
+from ..pipeline.executor import run_tasks
 from ..pipeline.params import notebook_params
 from ..policies.trajectories import dataset_policy
 from .r1_cartpole_trajectories import CLASSES, class_depth, load_split
@@ -83,42 +83,66 @@ def run_study(params: CartpoleModelsParams, root: Path | str) -> dict:
 def train_and_evaluate(data: dict, scalers: dict, names, seeds, config: TrajectoryConfig,
                        variant: str = "trajectory") -> dict:
     """Trajectory-based models for each class in ``names`` and seed: evaluations on the training and
-    test sets and on the test set with theta zeroed (``<variant>_zero_theta``)."""
+    test sets and on the test set with theta zeroed (``<variant>_zero_theta``). Each (class, seed) is one
+    task of :func:`reprolib.pipeline.executor.run_tasks` (seeded, one torch thread: the curves do not depend
+    on the backend); the curves list the seeds in order."""
+    jobs = [(name, seed) for name in names for seed in seeds]
+    results = run_tasks(_trajectory_task, [(data[name], scalers[name], config, seed) for name, seed in jobs],
+                        desc=f"{variant} models")
     curves: dict[tuple, list] = {}
-    for name, seed in tqdm([(n, s) for n in names for s in seeds], desc=f"{variant} models"):
-        model = train_trajectory(data[name]["train"], config, seed)
+    for (name, _), result in zip(jobs, results):
         for split in ("train", "test"):
-            ds = data[name][split]
-            pred = predict(model, ds["initial_states"], ds["theta"], HORIZON)
-            curves.setdefault((variant, name, split), []).append(evaluation(pred, ds["states"], scalers[name]))
-        test = data[name]["test"]
-        zeroed = predict(model, test["initial_states"], test["theta"], HORIZON, zero_theta=True)
-        curves.setdefault((variant + "_zero_theta", name, "test"), []).append(evaluation(zeroed, test["states"], scalers[name]))
+            curves.setdefault((variant, name, split), []).append(result[split])
+        curves.setdefault((variant + "_zero_theta", name, "test"), []).append(result["zero_theta"])
     return curves
+
+
+def _trajectory_task(spec: tuple) -> dict:
+    """One model of :func:`train_and_evaluate`: ``(class data, scaler, config, seed)`` -> its evaluations."""
+    data, scaler, config, seed = spec
+    model = train_trajectory(data["train"], config, seed)
+    out = {}
+    for split in ("train", "test"):
+        ds = data[split]
+        out[split] = evaluation(predict(model, ds["initial_states"], ds["theta"], HORIZON), ds["states"], scaler)
+    test = data["test"]
+    zeroed = predict(model, test["initial_states"], test["theta"], HORIZON, zero_theta=True)
+    out["zero_theta"] = evaluation(zeroed, test["states"], scaler)
+    return out
 
 
 def one_step_study(data: dict, scalers: dict, name: str, seeds, epochs: int, policy_of) -> dict:
-    """One-step models trained on class ``name``'s training set, one per seed, rolled out open loop on the
-    logged actions and closed loop with ``policy_of(dataset)`` in the loop, on both splits."""
+    """One-step models trained on class ``name``'s training set, one per seed (an executor task each;
+    ``policy_of`` a top-level function), rolled out open loop on the logged actions and closed loop with
+    ``policy_of(dataset)`` in the loop, on both splits."""
+    specs = [(data[name], scalers[name], epochs, seed, policy_of) for seed in seeds]
     curves: dict[tuple, list] = {}
-    train, test = data[name]["train"], data[name]["test"]
-    for seed in tqdm(seeds, desc="one-step models"):
-        model = train_one_step(train, OneStepConfig(epochs=epochs), seed)
-        for split, ds in (("train", train), ("test", test)):
-            with np.errstate(all="ignore"):
-                open_loop = rollout_open_loop(model, ds["initial_states"], ds["actions"])
-                closed_loop, _ = rollout_closed_loop(model, ds["initial_states"], policy_of(ds), HORIZON)
-            curves.setdefault(("one_step_open_loop", name, split), []).append(
-                evaluation(open_loop, ds["states"], scalers[name]))
-            curves.setdefault(("one_step_closed_loop", name, split), []).append(
-                evaluation(closed_loop, ds["states"], scalers[name]))
+    for result in run_tasks(_one_step_task, specs, desc="one-step models"):
+        for key, evaluated in result.items():
+            curves.setdefault((key[0], name, key[1]), []).append(evaluated)
     return curves
 
 
+def _one_step_task(spec: tuple) -> dict:
+    """One model of :func:`one_step_study`: ``{(model, split): evaluation}``."""
+    data, scaler, epochs, seed, policy_of = spec
+    model = train_one_step(data["train"], OneStepConfig(epochs=epochs), seed)
+    out = {}
+    for split in ("train", "test"):
+        ds = data[split]
+        with np.errstate(all="ignore"):
+            open_loop = rollout_open_loop(model, ds["initial_states"], ds["actions"])
+            closed_loop, _ = rollout_closed_loop(model, ds["initial_states"], policy_of(ds), HORIZON)
+        out[("one_step_open_loop", split)] = evaluation(open_loop, ds["states"], scaler)
+        out[("one_step_closed_loop", split)] = evaluation(closed_loop, ds["states"], scaler)
+    return out
+
+
 def ensemble_study(data: dict, scaler, config: TrajectoryConfig, params: CartpoleModelsParams) -> dict:
-    """Section 7.3: members' test MSE against the ensemble mean's, and spread against error."""
+    """Section 7.3: members' test MSE against the ensemble mean's, and spread against error (each member
+    one executor task)."""
     seeds = [params.seed + 1000 + k for k in range(params.ensemble_size)]
-    members = [train_trajectory(data["train"], config, s) for s in tqdm(seeds, desc="ensemble members")]
+    members = run_tasks(_member_task, [(data["train"], config, s) for s in seeds], desc="ensemble members")
     test = data["test"]
     member_mse = [per_step_mse(predict(m, test["initial_states"], test["theta"], HORIZON), test["states"], scaler).sum()
                   for m in members]
@@ -131,6 +155,11 @@ def ensemble_study(data: dict, scaler, config: TrajectoryConfig, params: Cartpol
     rho = scipy.stats.spearmanr(spread, error).statistic
     return {"member_mse": np.array(member_mse), "ensemble_mse": float(ens_mse), "spread_error_spearman": float(rho),
             "spread_over_error": float(np.median(spread) / np.median(error))}
+
+
+def _member_task(spec: tuple):
+    """One ensemble member: ``train_trajectory(train, config, seed)``."""
+    return train_trajectory(*spec)
 
 
 def summary(runs: list[dict], n_boot: int, seed: int) -> dict:

@@ -29,9 +29,9 @@ from typing import Literal
 
 import pandas as pd
 from pydantic import Field, NonNegativeInt, PositiveInt, field_validator
-from tqdm.auto import tqdm
 
 from ..pipeline.artifacts import atomic_path
+from ..pipeline.executor import run_tasks
 from ..pipeline.params import notebook_params
 from ..rl import a3c
 from . import r3_path_following as rpf
@@ -83,16 +83,23 @@ def variant_config(variant: str, seed: int, episodes: int, n_workers: int, base_
 
 def train_variants(params: StabilityParams, progress: bool = True) -> pd.DataFrame:
     """Episode records of every variant and seed (columns ``variant``, ``seed``, then
-    :data:`reprolib.rl.a3c.RECORD_COLUMNS`)."""
-    frames = []
+    :data:`reprolib.rl.a3c.RECORD_COLUMNS`); each run one task of :func:`reprolib.pipeline.executor.run_tasks`
+    needing ``n_workers`` CPUs, the frames in (variant, seed) order."""
     runs = [(v, s) for v in params.variants for s in rpf.seeds_of(params)]
-    for variant, seed in tqdm(runs, desc=f"A3C stability runs ({params.base_run})", unit="run", disable=not progress):
-        config = variant_config(variant, seed, params.episodes, params.n_workers, params.base_run)
-        records = a3c.train(config).episodes.copy()
+    configs = [variant_config(variant, seed, params.episodes, params.n_workers, params.base_run) for variant, seed in runs]
+    results = run_tasks(_variant_task, configs, cpus_per_task=params.n_workers,
+                        desc=f"A3C stability runs ({params.base_run})", progress=progress)
+    frames = []
+    for (variant, seed), records in zip(runs, results):
         records.insert(0, "seed", seed)
         records.insert(0, "variant", variant)
         frames.append(records)
     return pd.concat(frames, ignore_index=True)
+
+
+def _variant_task(config: a3c.A3CConfig) -> pd.DataFrame:
+    """One run of :func:`train_variants`: its episode records."""
+    return a3c.train(config).episodes.copy()
 
 
 def records_files(root: Path | str, base_run: str = "ship_straight") -> tuple[Path, Path]:

@@ -60,6 +60,7 @@ from pydantic import NonNegativeInt, PositiveInt
 
 from ..envs import path_following as pf
 from ..pipeline.artifacts import atomic_path
+from ..pipeline.executor import run_tasks
 from ..pipeline.params import notebook_params
 from ..pipeline.provenance import PROJECT_ROOT
 from ..rl import a3c, diagnostics
@@ -325,6 +326,25 @@ def train_run(spec: RunSpec, seed: int, episodes: int, n_workers: int, root: Pat
         with atomic_path(out / name) as tmp:
             table.to_csv(tmp, index=False, lineterminator="\n")
     return records
+
+
+def train_runs(jobs, n_workers: int, root: Path | str = ".", snapshot_every: int = 100,
+               progress: bool = True) -> dict[tuple[str, int], pd.DataFrame]:
+    """``{(spec.name, seed): train_run(spec, seed, episodes, ...)}`` for ``jobs`` ``[(spec, seed, episodes)]``, in
+    job order. Each run is one task of :func:`reprolib.pipeline.executor.run_tasks` needing ``n_workers`` CPUs (its
+    A3C worker processes) and writing only its own run directory; a run starting from another (``init_from``)
+    needs that one finished, so such jobs go in a later call. With one A3C worker a run is deterministic whatever
+    the backend; with several, A3C's asynchronous updates are not (:func:`repeatability_note`)."""
+    jobs = list(jobs)
+    specs = [(spec, seed, episodes, n_workers, str(root), snapshot_every) for spec, seed, episodes in jobs]
+    results = run_tasks(_train_run_task, specs, cpus_per_task=n_workers, desc="A3C runs", progress=progress)
+    return {(spec.name, seed): records for (spec, seed, _), records in zip(jobs, results)}
+
+
+def _train_run_task(spec: tuple) -> pd.DataFrame:
+    """One executor task of :func:`train_runs` (its own progress bar off: the tasks' bar counts runs)."""
+    run_spec, seed, episodes, n_workers, root, snapshot_every = spec
+    return train_run(run_spec, seed, episodes, n_workers, root, snapshot_every, progress=False)
 
 
 def load_actor_weights(path: Path | str) -> a3c.Actor:
