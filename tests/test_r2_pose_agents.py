@@ -141,6 +141,48 @@ def test_closed_loop_drives_all_robots_with_the_network(data):
         experiment.policy_closed_loop(policy, ref["history"][:, :, 1:], 2)
 
 
+def test_fast_closed_loop_equals_the_step_by_step_definition_bit_for_bit(data):
+    """policy_closed_loop keeps a normalised window and calls a traced, frozen actor: the poses must be exactly
+    those of the plain loop (re-normalise the raw window, eager actor, per-call mode switch) it replaced."""
+    from reprolib.lane.pose_env import denormalise_action, normalise_poses
+    from reprolib.lane.track import wrap_angle
+
+    ref = experiment.test_reference(data, rl_params("."))
+    policy = il.make_policy(obs_space(data), 3)
+    hist = np.array(ref["history"], dtype=np.float64)
+    B, N, k, _ = hist.shape
+    plain = [hist[:, :, -1].copy()]
+    for _ in range(40):
+        u = il.policy_actions(policy, normalise_poses(hist).reshape(B * N, k, 3))
+        pose = hist[:, :, -1] + denormalise_action(il.to_env_units(u)).reshape(B, N, 3)
+        pose[..., 2] = wrap_angle(pose[..., 2])
+        hist[:, :, :-1] = hist[:, :, 1:]
+        hist[:, :, -1] = pose
+        plain.append(pose)
+    np.testing.assert_array_equal(experiment.policy_closed_loop(policy, ref["history"], 40), np.stack(plain, axis=1))
+    for mode in (True, False):                                        # the caller's mode is restored
+        policy.set_training_mode(mode)
+        experiment.policy_closed_loop(policy, ref["history"], 2)
+        assert policy.training is mode
+
+
+def test_compiled_actor_is_the_eager_actor_and_falls_back_when_it_cannot_be(data, monkeypatch):
+    import torch
+
+    policy = il.make_policy(obs_space(data), 1)
+    obs = np.random.default_rng(0).uniform(0, 1, (20, 5, 3))
+    with il.evaluating(policy):
+        actor = il.compiled_actor(policy, obs)
+        assert isinstance(actor, torch.jit.ScriptModule)
+        for seed in range(3):
+            x = torch.as_tensor(np.random.default_rng(seed).uniform(0, 1, (20, 5, 3)), dtype=torch.float32)
+            assert torch.equal(actor(x), il.actor_mean(policy, x))
+        monkeypatch.setattr(torch.jit, "trace", lambda *a, **kw: (_ for _ in ()).throw(RuntimeError("untraceable")))
+        eager = il.compiled_actor(policy, obs)
+        assert not isinstance(eager, torch.jit.ScriptModule)
+        np.testing.assert_array_equal(il.mean_actions(policy, obs, eager), il.policy_actions(policy, obs))
+
+
 def test_checkpoints_resume_and_reset(root, data):
     ckpt = Path(root) / experiment.CHECKPOINT_DIR / "a2c_seed0"
     first = experiment.train_agent("a2c", rl_params(root, a2c_timesteps=60), data, 0)

@@ -473,14 +473,19 @@ def policy_closed_loop(policy, history, n_steps: int) -> np.ndarray:
     if (k, 3) != want:
         raise ValueError(f"history has {k} poses per robot, the policy observes {want[0]}")
     out = np.empty((B, int(n_steps) + 1, N, 3))
-    out[:, 0] = hist[:, :, -1]
-    for t in range(int(n_steps)):
-        u = il.policy_actions(policy, normalise_poses(hist).reshape(B * N, k, 3))
-        pose = hist[:, :, -1] + denormalise_action(il.to_env_units(u)).reshape(B, N, 3)
-        pose[..., 2] = wrap_angle(pose[..., 2])
-        hist[:, :, :-1] = hist[:, :, 1:]
-        hist[:, :, -1] = pose
-        out[:, t + 1] = pose
+    out[:, 0] = pose = hist[:, :, -1]
+    # The observation window is kept normalised: each new pose is normalised once, when it is made (the
+    # scaling is element-wise, so the window equals normalise_poses of the raw window, bit for bit).
+    window = normalise_poses(hist)
+    with il.evaluating(policy):
+        actor = il.compiled_actor(policy, window.reshape(B * N, k, 3))
+        for t in range(int(n_steps)):
+            u = il.mean_actions(policy, window.reshape(B * N, k, 3), actor)
+            pose = pose + denormalise_action(il.to_env_units(u)).reshape(B, N, 3)
+            pose[..., 2] = wrap_angle(pose[..., 2])
+            window[:, :, :-1] = window[:, :, 1:]
+            window[:, :, -1] = normalise_poses(pose)
+            out[:, t + 1] = pose
     return out
 
 

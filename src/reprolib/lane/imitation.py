@@ -61,9 +61,11 @@ Seeds: policy init and minibatch order use ``seed`` (:func:`~reprolib.common.tor
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
+import warnings
 from collections.abc import Callable, Mapping
 
 import gymnasium as gym
@@ -168,18 +170,61 @@ def actor_mean(policy: ActorCriticPolicy, obs: torch.Tensor) -> torch.Tensor:
     return policy.action_net(policy.mlp_extractor.forward_actor(features))
 
 
-def policy_actions(policy: ActorCriticPolicy, obs) -> np.ndarray:
-    """Deterministic actions in policy units ``(n, 3)`` (float64, clipped to ``[-1, 1]``) for observations
-    ``(n, n_history, 3)``: the network called directly on the whole batch (no ``predict``)."""
-    obs_t = torch.as_tensor(np.asarray(obs), dtype=torch.float32, device=policy.device)
+@contextlib.contextmanager
+def evaluating(policy: ActorCriticPolicy):
+    """Scope: ``policy`` in evaluation mode under ``torch.no_grad`` (its training mode restored on exit), so a
+    loop of :func:`mean_actions` pays the mode switch once, not per call."""
     was_training = policy.training
     policy.set_training_mode(False)
     try:
         with torch.no_grad():
-            u = actor_mean(policy, obs_t).cpu().numpy().astype(np.float64)
+            yield policy
     finally:
         policy.set_training_mode(was_training)
-    return np.clip(u, -1.0, 1.0)
+
+
+def mean_actions(policy: ActorCriticPolicy, obs, actor: Callable | None = None) -> np.ndarray:
+    """:func:`policy_actions` without the mode switch: call it inside :func:`evaluating` (same values).
+    ``actor``: a :func:`compiled_actor` of ``policy`` (None: :func:`actor_mean`, eager)."""
+    obs_t = torch.as_tensor(np.asarray(obs), dtype=torch.float32, device=policy.device)
+    mean = actor_mean(policy, obs_t) if actor is None else actor(obs_t)
+    return np.clip(mean.cpu().numpy().astype(np.float64), -1.0, 1.0)
+
+
+class _ActorMean(torch.nn.Module):
+    def __init__(self, policy: ActorCriticPolicy):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return actor_mean(self.policy, obs)
+
+
+def compiled_actor(policy: ActorCriticPolicy, example_obs) -> Callable[[torch.Tensor], torch.Tensor]:
+    """:func:`actor_mean` of ``policy`` (in evaluation mode, under ``no_grad``) as a traced and frozen TorchScript
+    module, for a loop that calls it on batches shaped like ``example_obs``: the same kernels without Python's
+    per-module dispatch (about 2x faster for SB3's 64 x 64 MLP on 20 observations here). It is used only if it
+    reproduces the eager :func:`actor_mean` bit for bit on ``example_obs``; otherwise the eager function is returned.
+    Hand-written on purpose: SB3 has no compiled inference path; this is torch.jit's trace + freeze, checked.
+    torch 2.13 marks torch.jit deprecated in favour of ``torch.compile``, whose fused kernels are not bit-identical
+    to the eager ones (the closed-loop results would change); where torch.jit is gone, the eager actor is used."""
+    example_obs = torch.as_tensor(np.asarray(example_obs), dtype=torch.float32, device=policy.device)
+    eager = actor_mean(policy, example_obs)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            frozen = torch.jit.freeze(torch.jit.trace(_ActorMean(policy).eval(), example_obs, check_trace=False))
+        same = torch.equal(frozen(example_obs), eager)
+    except (AttributeError, RuntimeError, TypeError):   # no torch.jit, or an untraceable custom policy: stay eager
+        same = False
+    return frozen if same else (lambda obs: actor_mean(policy, obs))
+
+
+def policy_actions(policy: ActorCriticPolicy, obs) -> np.ndarray:
+    """Deterministic actions in policy units ``(n, 3)`` (float64, clipped to ``[-1, 1]``) for observations
+    ``(n, n_history, 3)``: the network called directly on the whole batch (no ``predict``)."""
+    with evaluating(policy):
+        return mean_actions(policy, obs)
 
 
 # -- demonstrations -----------------------------------------------------------------------------------
