@@ -14,10 +14,12 @@ a short simulator run), to give achieved GFLOP/s (2 x the multiply-adds of
 500x-per-scenario goal: the GFLOP/s (and share of peak) a model would need if ALL of the budget (simulator
 step time / 500 per scene-step) went to its multiply-adds.
 
-Goals (issue): MLP/CNN/LSTM >= 50x and GCN/GAT >= 10x faster than the simulator on one scenario; every surrogate
->= 500x per scenario batched over 100; GNN rollout <= 3x the MLP's; GNN time per step <= 2x a FIXED MLP
-reference of 56 us per step (the MLP's time per step when the goal was set; it does not move if the MLP gets
-faster).
+Goals (issue 13 item 6, :data:`reprolib.experiments.r2_lane_surrogates.SPEED_GOALS`): MLP, CNN and both LSTMs (R2's
+20-robot matrix reading ``lstm_matrix`` and the per-robot extra row) >= 50x and GCN/GAT >= 20x faster than the
+simulator on one scenario; every surrogate >= 500x per scenario batched over 100; GNN rollout <= 3x the MLP's;
+GNN time per step <= 2x a FIXED MLP reference of 56 us per step (the MLP's time per step when the goal was set; it
+does not move if the MLP gets faster). The declared extensions (``residual_mlp``, ``knn_residual_mlp``) are timed
+beside them as trained (no rewrite, no goal; record key ``extensions``).
 
 value    = the worst goal fraction of the PLAIN models: min over the goals of achieved / goal (goal / achieved for
            the GNN-over-MLP time ratio), so >= 1 means every goal is met (``goals``); the fast models' goals, the
@@ -39,6 +41,7 @@ import torch
 
 from reprolib.common.torch_training import seeded_torch
 from reprolib.experiments.r2_lane_surrogates import STEPS_180S, load_models, speed_goals, timing
+from reprolib.lane.extensions import EXTENSIONS
 from reprolib.lane.fast_inference import fast_surrogate, forward_macs
 from reprolib.lane.simulator import LaneScenario, simulate
 from reprolib.lane.windows import pose_features, run_poses
@@ -104,10 +107,11 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
          peak_size: int = 2048, forward_steps: int = 200, history_steps: int = 300):
     plain = load_models(root)
     names = list(plain)
+    extra = load_models(root, EXTENSIONS)                  # the declared extensions: timed as trained (no rewrite)
     # traced for the timed shapes (one scene, all scenes) before any timing
     fast = {n: fast_surrogate(m).prepare(1, scenes) for n, m in plain.items()}
     both = {k: v for n in names for k, v in ((n, plain[n]), (n + FAST, fast[n]))}    # plain, fast alternating
-    times = timing(both, steps, scenes, seed=seed, repeats=repeats, progress=False)
+    times = timing({**both, **extra}, steps, scenes, seed=seed, repeats=repeats, progress=False)
     goals = speed_goals(times)                              # the plain models' (rows "<name>"), as before
     worst = min(g["fraction"] for g in goals.values())
     sim_s = float(times.iloc[0]["single_s"])
@@ -177,6 +181,11 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
                                         ("speedup", float(t.loc[key, "speedup_single"])))}
             single[n]["fast_over_plain"] = single[n]["plain_step_us"] / single[n]["fast_step_us"]
 
+    extensions = {n: {"step_us": 1e6 * float(t.loc[n, "single_s"]) / steps, "speedup_single": float(t.loc[n, "speedup_single"]),
+                      "speedup_batched": float(t.loc[n, "speedup_batched"]),
+                      "per_scene_step_us_batched": 1e6 * float(t.loc[n, "batched_s"]) / (steps * scenes),
+                      "graph_step_us": 1e6 * float(t.loc[n, "single_graph_s"]) / steps} for n in extra}
+
     N = int(plain[names[0]].n_robots)
     print(f"simulator (PyBullet): {sim_s:.3f} s for {steps} steps x {N} robots ({1e6 * sim_step_s:.0f} us/step)")
     for _, r in times.iloc[1:].iterrows():
@@ -204,6 +213,9 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
             op = "<=" if key.startswith("gnn_over") else ">="
             print(f"  {label:>5} {key:>28}: {g['value']:9.2f} (goal {op} {g['goal']:g}) "
                   f"{'met' if g['met'] else 'NOT met'}")
+    for n, e in extensions.items():
+        print(f"  extension {n}: {e['step_us']:.1f} us/step one scenario ({e['speedup_single']:.1f}x), batched "
+              f"{e['speedup_batched']:.0f}x (no rewrite)")
     print("max |fast - plain|: " + ", ".join(f"{n} {d:.1e}" for n, d in max_diff.items()))
     path = write_benchmark(
         "lane_surrogate_speed", "worst goal fraction (achieved / goal)", worst, 1.0, goal=1.0,
@@ -217,7 +229,7 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
         fast_all_goals_met=all(g["met"] for g in fast_goals.values()),
         simulator_step_us=1e6 * sim_step_s, mlp_fixed_reference_us=1e6 * MLP_FIXED_REFERENCE_S,
         single=single, gnn_per_step=gnn_per_step, matmul_peak=peak, batched=batched, goal_500x=goal_500x,
-        fast_max_abs_diff=max_diff, forward_steps=n_fwd, peak_size=peak_size,
+        fast_max_abs_diff=max_diff, forward_steps=n_fwd, peak_size=peak_size, extensions=extensions,
     )
     print(f"worst goal fraction {worst:.3f} (fast models {fast_worst:.3f}) -> {path}")
     return path

@@ -24,6 +24,13 @@ def parameter_names(notebook: str) -> set[str]:
     return {t.id for node in ast.parse(code[0].source).body for t in getattr(node, "targets", [])}
 
 
+@pytest.mark.parametrize("notebook", NOTEBOOKS)
+def test_papermill_reads_every_parameter_of_the_parameters_cell(notebook):
+    """A comment papermill cannot parse (e.g. "# ... lr = 0.1 t / 40: 40") drops that parameter from its
+    inspection, and a stage passing it then warns "unknown parameter"."""
+    assert set(pm.inspect_notebook(str(ROOT / notebook))) == parameter_names(notebook)
+
+
 def test_there_are_notebooks():
     assert "notebooks/r1/10_cartpole_lqr.ipynb" in NOTEBOOKS
 

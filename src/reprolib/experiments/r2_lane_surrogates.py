@@ -951,24 +951,37 @@ def _forward_seconds(model: Surrogate, history: np.ndarray, n_steps: int) -> flo
 
 
 #: the benchmark's goals (issue): speed-up >= goal, or for ``gnn_over_mlp`` a time ratio <= goal
-SPEED_GOALS = {**{f"speedup_single_{n}": 50.0 for n in NON_GRAPH}, **{f"speedup_single_{n}": 10.0 for n in GRAPH},
-               **{f"speedup_batched_{n}": 500.0 for n in LEGACY}, **{f"gnn_over_mlp_{n}": 3.0 for n in GRAPH}}
+#: Speed goals (issue 13 item 6): one scenario, non-graph models (R2's LSTM reading, ``lstm_matrix``, included)
+#: >= 50x and GNNs >= 20x the simulator; >= 500x per scenario batched; the GNN rollout <= 3x the MLP's.
+#: Keys ``<metric>_<model>``, ``metric`` one of :data:`SPEED_METRICS`.
+SPEED_METRICS = ("speedup_single", "speedup_batched", "gnn_over_mlp")
+SPEED_MODELS = LEGACY + ("lstm_matrix",)
+SPEED_GOALS = {**{f"speedup_single_{n}": 50.0 for n in NON_GRAPH + ("lstm_matrix",)},
+               **{f"speedup_single_{n}": 20.0 for n in GRAPH},
+               **{f"speedup_batched_{n}": 500.0 for n in SPEED_MODELS}, **{f"gnn_over_mlp_{n}": 3.0 for n in GRAPH}}
+
+
+def _split_goal(key: str) -> tuple[str, str]:
+    """``"speedup_single_lstm_matrix"`` -> ``("speedup_single", "lstm_matrix")`` (model names hold underscores)."""
+    metric = next(m for m in SPEED_METRICS if key.startswith(m + "_"))
+    return metric, key[len(metric) + 1:]
 
 
 def speed_goals(times: pd.DataFrame) -> dict:
     """Each goal of :data:`SPEED_GOALS` measured in ``times`` (:func:`timing`): ``{goal: {"value", "goal",
-    "fraction" (value / goal, or goal / value for time ratios; >= 1 means met), "met"}}``."""
+    "fraction" (value / goal, or goal / value for time ratios; >= 1 means met), "met"}}``; goals of models not
+    in ``times`` are left out."""
     t = times.set_index("surrogate")
     out = {}
     for key, goal in SPEED_GOALS.items():
-        name = key.rsplit("_", 1)[1]
-        if name not in t.index or (key.startswith("gnn_over_mlp") and "mlp" not in t.index):
+        metric, name = _split_goal(key)
+        if name not in t.index or (metric == "gnn_over_mlp" and "mlp" not in t.index):
             continue
-        if key.startswith("gnn_over_mlp"):
+        if metric == "gnn_over_mlp":
             value = float(t.loc[name, "single_s"] / t.loc["mlp", "single_s"])
             fraction = goal / value
         else:
-            value = float(t.loc[name, key.rsplit("_", 1)[0]])
+            value = float(t.loc[name, metric])
             fraction = value / goal
         out[key] = {"value": value, "goal": goal, "fraction": fraction, "met": bool(fraction >= 1.0)}
     return out
@@ -993,9 +1006,9 @@ def save_models(models: Mapping[str, Surrogate], root: Path | str, run=None, **e
     return paths
 
 
-def load_models(root: Path | str, names=LEGACY) -> dict[str, Surrogate]:
+def load_models(root: Path | str, names=SPEED_MODELS) -> dict[str, Surrogate]:
     """The surrogates saved by :func:`save_models` (FileNotFoundError naming the stage if missing); ``names``
-    defaults to the five the speed benchmark times (:data:`LEGACY`)."""
+    defaults to the six the speed benchmark rewrites (:data:`SPEED_MODELS`)."""
     out = {}
     for name in names:
         path = Path(root) / SURROGATE_DIR / f"{name}.pt"
