@@ -213,3 +213,19 @@ def test_explanations_name_the_variants_that_close_a_gap(tmp_path, monkeypatch):
     assert out.loc["B", "explanation"] == "unexplained: no variant of abl closes the gap; closest: gains (18x from the paper)"
     assert out.loc["C", "verdict"] == "reproduced" and out.loc["C", "explanation"] == ""     # no gap, nothing to explain
     assert list(out.columns).index("explanation") == list(out.columns).index("verdict") + 1
+
+
+def test_report_shows_the_scale_out_projection_once_the_benchmark_has_run(tmp_path):
+    from reprolib.pipeline.report import scale_out
+
+    assert scale_out(tmp_path) == []
+    bench = tmp_path / "reports/benchmarks"
+    bench.mkdir(parents=True)
+    (bench / "pipeline_scaling.json").write_text(json.dumps({"ratio": 1.83, "goal": 1.8, "cpu_count": 2, "longest_task": {
+        "stage": "r1_60_reacher_trajectories", "task": "nn_d5_train", "seconds": 7200.0}}))
+    (bench / "pipeline_scaling_projection.csv").write_text(
+        "cores,critical_path_h,shared_cores_h,cpu_bound_h,speedup_shared_cores,critical_path_stages\n"
+        "8,3.123456,4.5,1.25,2.0,r1_20 > r1_60\ninf,2.0,2.0,0.0,4.5,r1_20 > r1_60\n")
+    text = "\n".join(scale_out(tmp_path))
+    assert "serial / processes speed-up 1.83 on 2 CPUs (goal 1.8)" in text
+    assert "r1_60_reacher_trajectories / nn_d5_train (2 h)" in text and "| 3.123 " in text

@@ -385,6 +385,28 @@ def declared_variants_section(root: Path, claims: pd.DataFrame) -> list[str]:
     return out
 
 
+SCALING = "pipeline_scaling"
+
+
+def scale_out(root: Path) -> list[str]:
+    """The scaling benchmark's projection of the paper profile onto more cores (``benchmarks/pipeline_scaling.py``:
+    its CSV, figure and longest task), or nothing before it has run."""
+    record, table = root / BENCHMARKS / f"{SCALING}.json", root / BENCHMARKS / f"{SCALING}_projection.csv"
+    if not (record.exists() and table.exists()):
+        return []
+    bench, rows = json.loads(record.read_text()), pd.read_csv(table)
+    lt = bench.get("longest_task") or {}
+    columns = [c for c in ("cores", "critical_path_h", "shared_cores_h", "cpu_bound_h", "speedup_shared_cores",
+                           "critical_path_stages") if c in rows.columns]
+    return ["### Scale-out: the paper profile projected onto more cores", "",
+            f"From the task durations the committed stages recorded (`benchmarks/pipeline_scaling.py`, model in its "
+            f"docstring; figure `reports/benchmarks/{SCALING}.png`). Measured on this machine: serial / "
+            f"processes speed-up {_short(bench['ratio'])} on {bench.get('cpu_count', '?')} CPUs (goal "
+            f"{_short(bench['goal'])}). The longest single task, which bounds the pipeline at any core count: "
+            f"{lt.get('stage', '?')} / {lt.get('task', '?')} ({_short(lt.get('seconds', float('nan')) / 3600)} h).", "",
+            _md(rows[columns].map(_short)), ""]
+
+
 def summary_page(root: Path, claims: pd.DataFrame, beyond: pd.DataFrame, counts: pd.DataFrame) -> str:
     not_built = claims[(claims.verdict == "not yet run") & (claims.kind != "not applicable")]
     pending = []
@@ -410,7 +432,7 @@ def summary_page(root: Path, claims: pd.DataFrame, beyond: pd.DataFrame, counts:
            _md(beyond.assign(finding=beyond.report + ": " + beyond.finding)[["id", "finding", "our_value", "holds"]])
            if len(beyond) else "_(none)_", "",
            "## Not built yet", "", _md(pd.DataFrame(pending, columns=["issue", "what", "claims"])), "",
-           "## Benchmarks", "", bench_md, "",
+           "## Benchmarks", "", bench_md, "", *scale_out(root),
            "## Stage costs", "", _md(stage_costs(root)), "",
            "Measured `stage_wall_s` of each stage's last run (`reports/metrics/<stage>_timing.json`; `-`: not "
            "run since timings were recorded). Timed stages measure wall clock and need an otherwise idle machine."]
