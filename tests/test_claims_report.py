@@ -213,6 +213,13 @@ def test_explanations_name_the_variants_that_close_a_gap(tmp_path, monkeypatch):
     assert out.loc["B", "explanation"] == "unexplained: no variant of abl closes the gap; closest: gains (18x from the paper)"
     assert out.loc["C", "verdict"] == "reproduced" and out.loc["C", "explanation"] == ""     # no gap, nothing to explain
     assert list(out.columns).index("explanation") == list(out.columns).index("verdict") + 1
+    # variants that carry the claim's metric over unchanged (and today's rerun) are never the "closest"
+    (tmp_path / "abl.json").write_text(json.dumps({"today__mse": 0.06, "gains__mse": 5.0, "pairs__mse": 0.5}))
+    out = C.add_explanations(evaluate_claims(reg, tmp_path), tmp_path).set_index("id")
+    assert out.loc["B", "explanation"] == "unexplained: no variant of abl closes the gap; closest: pairs (10x from the paper)"
+    (tmp_path / "abl.json").write_text(json.dumps({"today__mse": 5.0, "gains__mse": 5.0, "pairs__mse": float("nan")}))
+    out = C.add_explanations(evaluate_claims(reg, tmp_path), tmp_path).set_index("id")
+    assert out.loc["B", "explanation"] == "unexplained: no variant of abl changes mse"
 
 
 def test_report_shows_the_scale_out_projection_once_the_benchmark_has_run(tmp_path):

@@ -34,7 +34,9 @@ covers its results stage (:data:`ABLATIONS`). The ablation writes every metric a
 protocol variant, as ``<variant>__<metric>``. Declared before any ablation ran: a variant *closes the gap*
 when the claim's own rule (the one that decides "reproduced") holds on that variant's metrics. The
 explanation names the variants that close it, or says "unexplained" and names the closest variant (the
-one whose value of the claim's metric is nearest the paper's, as a factor). It is computed, never typed.
+one whose value of the claim's metric is nearest the paper's, as a factor, among the variants that change
+it: a value carried over unchanged from the results stage, a NaN (not measured), and the ablation's rerun of
+today's protocol say nothing about the gap). It is computed, never typed.
 """
 from __future__ import annotations
 
@@ -54,6 +56,7 @@ REGISTRY_COLUMNS = ["id", "report", "section", "claim", "metric", "paper_value",
 DECLARED_VARIANTS = {"_lr1e4": ("verdict_actor_lr_1e-4", "actor lr 1e-4 (declared variant)")}
 #: results stage -> the ablation stage whose ``<variant>__<metric>`` metrics explain its claims' gaps
 ABLATIONS = {"r1_30_cartpole_models": "r1_50_cartpole_ablation"}
+ABLATION_BASELINE = "today"   # the variant of an ablation that reruns today's protocol (never an explanation)
 _FUNCTIONS = {"abs": abs, "min": min, "max": max, "log10": math.log10, "isfinite": math.isfinite}
 
 
@@ -160,8 +163,11 @@ def explain(row, metrics_dir: Path | str) -> str:
         return ""
     values = _load_metrics(path)
     variants = sorted({k.split("__", 1)[0] for k in values if "__" in k})
-    closing, distance = [], {}
+    closing, distance, changed = [], {}, False
+    primary = row.get("our_value")
     for variant in variants:
+        if variant == ABLATION_BASELINE:
+            continue                      # the ablation's own rerun of today's protocol changes nothing
         names = {k.split("__", 1)[1]: v for k, v in values.items() if k.startswith(variant + "__")}
         try:
             holds = evaluate_rule(row["rule"], names, row["id"])
@@ -170,10 +176,15 @@ def explain(row, metrics_dir: Path | str) -> str:
         if holds:
             closing.append(variant)
         paper, ours = _paper_number(row["paper_value"]), names.get(row["metric"])
+        if not isinstance(ours, (int, float)) or not math.isfinite(ours) or ours == primary:
+            continue                      # not measured (NaN: e.g. an unbuildable dataset) or carried over unchanged
+        changed = True
         if paper and isinstance(ours, (int, float)) and ours * paper > 0:
             distance[variant] = abs(math.log(ours / paper))
     if closing:
         return f"closed by {', '.join(closing)} (the claim's rule holds on {ablation}'s metrics of that variant)"
+    if not changed:
+        return f"unexplained: no variant of {ablation} changes {row['metric']}"
     closest = min(distance, key=distance.get) if distance else None
     return ("unexplained: no variant of " + ablation + " closes the gap"
             + (f"; closest: {closest} ({math.exp(distance[closest]):.3g}x from the paper)" if closest else ""))
