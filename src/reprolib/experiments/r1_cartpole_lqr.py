@@ -87,6 +87,9 @@ def analyse(params: CartpoleLQRParams) -> dict:
         "n_poles_outside_unit_circle_lqr": int((lqr_poles.modulus >= 1).sum()),
         "time_constant_s": float(1.0 / eigvals.real.max()),
         "sqrt_L_over_g_s": float(np.sqrt(cp.L / cp.g)),
+        # R1 states no definition of its time constant: both readings, as <reading>__<metric> (claims.ABLATIONS)
+        "unstable_eigenvalue__time_constant_s": float(1.0 / eigvals.real.max()),
+        "sqrt_l_over_g__time_constant_s": float(np.sqrt(cp.L / cp.g)),
         "linearize_max_abs_error": float(np.abs(jacobian_at_origin(cp) - np.hstack([A, B])).max()),
         "lqr_x_theta_final_over_peak_max": float(final_over_peak.max()),
         "lqr_norm_ratio_at_4x_horizon_max": float(long_ratio.max()),

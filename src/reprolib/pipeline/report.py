@@ -315,9 +315,10 @@ def why_numbers_differ(claims: pd.DataFrame) -> list[str]:
     """The partly / not reproduced findings with their computed explanation (``claims.explain``)."""
     gaps = claims[(claims.kind == "finding") & claims.verdict.isin(["partly", "not reproduced"])]
     out = ["## Why our numbers differ", "",
-           "Each finding that is partly or not reproduced, with its explanation computed from the protocol ablation "
-           f"({', '.join(f'`{a}`' for a in sorted(set(ABLATIONS.values())))}): a variant closes a gap when the claim's own rule "
-           "holds on that variant's metrics (declared before the ablation ran). Claims outside the ablation's reach say so.", ""]
+           "Each finding that is partly or not reproduced, with its explanation computed from the protocol ablation and the "
+           f"declared readings ({', '.join(f'`{a}`' for a in sorted(set(ABLATIONS.values())))}): a variant closes a gap when the "
+           "claim's own rule holds on that variant's metrics (declared before the ablation ran); the closest variant is "
+           "named among those that change the claim's metric. Claims outside their reach say so.", ""]
     if not len(gaps):
         return out + ["_(none)_", ""]
     table = pd.DataFrame({"claim": [_link(c) for c in gaps.itertuples()], "paper": gaps.paper_value,
