@@ -290,7 +290,7 @@ def test_saved_models_reload_to_the_same_predictions(tiny, tmp_path):
     models["mlp_fix"] = a["fix"]["models"][("mlp", seed, "5mm_10mrad_h3")]
     experiment.save_models(models, tmp_path)
     loaded = experiment.load_models(tmp_path, names=list(models))
-    assert list(experiment.load_models(tmp_path)) == list(experiment.LEGACY)   # the benchmark's default
+    assert list(experiment.load_models(tmp_path)) == list(experiment.SPEED_MODELS)   # the benchmark's default
     assert loaded["knn_residual_mlp"].k == tiny["params"].knn_k
     w = make_windows(tiny["data"]["test"], 2, models["gat"].n_future).subset(slice(0, 5))
     for name, model in models.items():
