@@ -235,4 +235,4 @@ def test_report_shows_the_scale_out_projection_once_the_benchmark_has_run(tmp_pa
         "8,3.123456,4.5,1.25,2.0,r1_20 > r1_60\ninf,2.0,2.0,0.0,4.5,r1_20 > r1_60\n")
     text = "\n".join(scale_out(tmp_path))
     assert "serial / processes speed-up 1.83 on 2 CPUs (goal 1.8)" in text
-    assert "r1_60_reacher_trajectories / nn_d5_train (2 h)" in text and "| 3.123 " in text
+    assert "lower bound at any core count: r1_60_reacher_trajectories / nn_d5_train (2 h)" in text and "| 3.123 " in text

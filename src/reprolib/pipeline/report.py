@@ -403,8 +403,10 @@ def scale_out(root: Path) -> list[str]:
             f"From the task durations the committed stages recorded (`benchmarks/pipeline_scaling.py`, model in its "
             f"docstring; figure `reports/benchmarks/{SCALING}.png`). Measured on this machine: serial / "
             f"processes speed-up {_short(bench['ratio'])} on {bench.get('cpu_count', '?')} CPUs (goal "
-            f"{_short(bench['goal'])}). The longest single task, which bounds the pipeline at any core count: "
-            f"{lt.get('stage', '?')} / {lt.get('task', '?')} ({_short(lt.get('seconds', float('nan')) / 3600)} h).", "",
+            f"{_short(bench['goal'])}). The longest single task, a lower bound at any core count: "
+            f"{lt.get('stage', '?')} / {lt.get('task', '?')} ({_short(lt.get('seconds', float('nan')) / 3600)} h); the chain "
+            f"of stages on the critical path bounds it from there on. A stage recorded before its runs used the executor "
+            f"counts as one task.", "",
             _md(rows[columns].map(_short)), ""]
 
 
