@@ -47,8 +47,9 @@ search, :data:`NN_SEARCH_COST`), same sizes, seeds stream 2 and 100 s stability 
 recipe. Measured: the NN names of Tables 2-3 for these depths (:data:`NN_MEASURED`); the depth trend over the
 three depths; the rest carried over from r1/30.
 
-Cost at paper scale: about 25 min in one process, 15 min on two (the model fits are executor tasks,
-:mod:`reprolib.pipeline.executor`; estimate in ``params.yaml``).
+Cost at paper scale, measured on 2026-12-16 on the 2 shared cores: 33 min (the LQR side 18 min, its model fits
+executor tasks, :mod:`reprolib.pipeline.executor`; the nn_anchor searches 14 min, CMA-ES chunks resumable from
+``data/.partial/r1_ablation``; estimate in ``params.yaml``).
 """
 from __future__ import annotations
 
