@@ -54,7 +54,6 @@ REGISTRY_COLUMNS = ["id", "report", "section", "claim", "metric", "paper_value",
                     "kind", "kind_reason", "contradiction", "evidence", "issue", "rule_change"]
 #: suffix of a declared-variant stage -> (claims.csv column, label); the rules are the same, the data the variant's
 DECLARED_VARIANTS = {"_lr1e4": ("verdict_actor_lr_1e-4", "actor lr 1e-4 (declared variant)")}
-#: results stage -> the ablation stage whose ``<variant>__<metric>`` metrics explain its claims' gaps
 #: results stage -> the stage whose metrics hold its ``<variant>__<metric>`` readings: the R1 protocol ablation for
 #: the cartpole data and models (r1/50 measures what it changes; names it lacks leave a claim unexplained), and
 #: r1/10 itself for the time constant's two definitions (R1 states none).
@@ -183,7 +182,7 @@ def explain(row, metrics_dir: Path | str) -> str:
         if not isinstance(ours, (int, float)) or not math.isfinite(ours) or ours == primary:
             continue                      # not measured (NaN: e.g. an unbuildable dataset) or carried over unchanged
         changed = True
-        if paper and isinstance(ours, (int, float)) and ours * paper > 0:
+        if paper and ours * paper > 0:
             distance[variant] = abs(math.log(ours / paper))
     if closing:
         return f"closed by {', '.join(closing)} (the claim's rule holds on {ablation}'s metrics of that variant)"
