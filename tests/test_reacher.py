@@ -264,6 +264,26 @@ def test_joint_limits_are_emulated_like_pybullet(sim, case):
     assert err < 1e-9
 
 
+def test_limit_sweeps_reach_the_target_velocity_one_sided_and_capped():
+    """The compiled projected Gauss-Seidel on hand-made rows with M^-1 = 0.5 I (rows independent): a lower-limit
+    row (joint 0) and an upper-limit row (joint 2, opposite sign) reach their target velocities; a joint moving
+    away from its limit gets no impulse (one-sided); a too large impulse stops at LIMIT_MAX_IMPULSE."""
+    from reprolib.envs.arm_dynamics import LIMIT_ITERATIONS, LIMIT_MAX_IMPULSE, LIMIT_RESIDUAL, _limit_sweeps
+    c = 0.5
+    cols = np.zeros((5, 5, 3))
+    cols[np.arange(5), np.arange(5)] = c
+    v = np.full((5, 3), 0.3)
+    v[0], v[2] = [-1.0, 2.0, -1000.0], [0.5, 0.5, 0.5]
+    joint, sign = np.array([0, 2]), np.array([1.0, -1.0])
+    mask = np.array([[True, True, True], [True, False, False]])
+    target = np.array([[0.2, 0.2, 0.2], [0.1, 0.1, 0.1]])              # row r asks sign * v_j >= target
+    _limit_sweeps(v, joint, sign, mask, target, cols, LIMIT_ITERATIONS, LIMIT_RESIDUAL, LIMIT_MAX_IMPULSE)
+    assert v[0, 0] == pytest.approx(0.2) and v[2, 0] == pytest.approx(-0.1)   # both rows of arm 0 met exactly
+    assert v[0, 1] == 2.0 and v[2, 1] == 0.5                                   # moving away: no impulse
+    assert v[0, 2] == pytest.approx(-1000.0 + c * LIMIT_MAX_IMPULSE)           # capped impulse
+    assert np.all(v[[1, 3, 4]] == 0.3)                                         # the other joints untouched
+
+
 def test_joint_limits_off_lets_the_elbow_pass(free_sim, sim):
     q0, tau = np.array([0.0, 0.5, 0.0, -0.3, 0.0]), np.array([0, 0, 0, 20.0, 0])
     for s in (free_sim, sim):

@@ -44,7 +44,9 @@ a contiguous row). The algorithms are written once, generically, over 3-vectors 
 entries are rows or Python floats (the model's constants); the helpers ``_mul``/``_add`` fold the
 constant zeros and ones of the coordinate axes, offsets and diagonal inertias. Each algorithm is *traced*
 once into a tape of NumPy ufunc calls (``_Program``: common subexpressions shared, buffers reused by
-liveness) that replays on whole batches with preallocated outputs: 615 ufunc calls per sub-step. Speed:
+liveness) that replays on whole batches with preallocated outputs: 615 ufunc calls per sub-step. The
+joint-limit sweeps, sequential per arm, are compiled with numba (``_limit_sweeps``; bit-identical to the
+vectorised NumPy sweeps they replaced, which took 75 % of a policy search's time). Speed:
 ``benchmarks/reacher_batched_rollout.py`` (``reports/benchmarks/reacher_batched_rollout.json``).
 """
 from __future__ import annotations
@@ -54,6 +56,7 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from reprolib.envs import reacher
@@ -535,6 +538,44 @@ def _rows(x, name: str, B=None):
     return np.ascontiguousarray(arr.T)
 
 
+# Compiled because the sweeps are sequential per arm (each row reads the velocities the previous row changed,
+# each arm stops at its own sweep): vectorised over arms in NumPy they were 75 % of a policy search's time in
+# ~100 small ufunc calls per sub-step. No library solves this PyBullet-specific schedule. The arithmetic is
+# the NumPy version's, operation for operation (no fastmath), so results are bit-identical to it.
+@numba.njit(cache=True, nogil=True)
+def _limit_sweeps(v, joint, sign, mask, target, cols, iterations, tol, max_impulse):  # pragma: no cover (compiled)
+    """Projected Gauss-Seidel on the limit rows (module docstring), arm by arm; ``v (5, k)`` updated in place.
+
+    Row ``r`` (PyBullet's order) acts on joint ``joint[r]`` with ``sign[r]`` (+1 lower, -1 upper limit) where
+    ``mask[r, a]``, asking ``sign * v_j >= target[r, a]``; ``cols[j]`` is column ``j`` of ``M^-1`` (5 x k).
+    """
+    n_rows, k = joint.shape[0], v.shape[1]
+    acc = np.zeros(n_rows)
+    for a in range(k):
+        acc[:] = 0.0
+        for it in range(iterations):
+            residual = 0.0
+            for step in range(n_rows):
+                r = step if it % 2 else n_rows - 1 - step
+                if not mask[r, a]:
+                    continue
+                j = joint[r]
+                c_jj = cols[j, j, a]
+                new = acc[r] + (target[r, a] - sign[r] * v[j, a]) / c_jj
+                new = min(max(new, 0.0), max_impulse) if new == new else new
+                d = new - acc[r]
+                acc[r] += d
+                sd = sign[r] * d
+                for i in range(5):
+                    v[i, a] += cols[j, i, a] * sd
+                change = d * c_jj
+                change = change * change
+                if change > residual or change != change:
+                    residual = change
+            if not residual > tol:
+                break
+
+
 class ArmBatch:
     """``B`` reacher arms stepped at once; see the module docstring for the model and the integrator.
 
@@ -609,38 +650,13 @@ class ArmBatch:
                     p = pen[j, arms]
                     rows.append((j, sign, mask, np.where(p > -LIMIT_DEEP, -LIMIT_ERP * p / dt, 0.0)))
         Mk = [m[arms] for m in M]
-        cols = {j: _program(("column", j), lambda j=j: (_column_fn(j), 15))(Mk) for j in {r[0] for r in rows}}
-        # cols[j]: column j of M^-1 as 5 rows of k (views of each column program's own buffers)
-        v_arms = v[:, arms]                           # (5, k) copy
-        cur = np.arange(k)                            # the arms still iterating, compressed as they finish
-        vk = v_arms
-        acc = [np.zeros(k) for _ in rows]
-        running = np.ones(k, dtype=bool)
-        for it in range(LIMIT_ITERATIONS):
-            residual = np.zeros(cur.size)
-            for r in (range(len(rows)) if it % 2 else reversed(range(len(rows)))):
-                # row velocity sign * v_j >= target; accumulated impulse in [0, max], applied as sign * impulse
-                j, sign, mask, target = rows[r]
-                col = cols[j]
-                new = np.clip(acc[r] + (target - sign * vk[j]) / col[j], 0.0, LIMIT_MAX_IMPULSE)
-                d = np.where(mask & running, new - acc[r], 0.0)
-                acc[r] += d
-                sd = sign * d
-                for i in range(N_JOINTS):
-                    vk[i] += col[i] * sd
-                np.maximum(residual, (d * col[j]) ** 2, out=residual)
-            running &= residual > LIMIT_RESIDUAL
-            n_running = np.count_nonzero(running)
-            if n_running == 0:
-                break
-            if n_running <= cur.size // 2:            # compress to the arms still iterating
-                v_arms[:, cur] = vk
-                keep = np.nonzero(running)[0]
-                cur, vk, running = cur[keep], vk[:, keep], running[keep]
-                acc = [x[keep] for x in acc]
-                rows = [(j, sign, mask[keep], target[keep]) for j, sign, mask, target in rows]
-                cols = {j: [c[keep] for c in col] for j, col in cols.items()}
-        v_arms[:, cur] = vk
+        cols = np.zeros((N_JOINTS, N_JOINTS, k))      # cols[j]: column j of M^-1 (5 rows of k), joints in use
+        for j in {r[0] for r in rows}:
+            cols[j] = _program(("column", j), lambda j=j: (_column_fn(j), 15))(Mk)
+        v_arms = np.ascontiguousarray(v[:, arms])
+        _limit_sweeps(v_arms, np.array([r[0] for r in rows], dtype=np.int64), np.array([r[1] for r in rows]),
+                      np.array([r[2] for r in rows]), np.array([r[3] for r in rows]), cols,
+                      LIMIT_ITERATIONS, LIMIT_RESIDUAL, LIMIT_MAX_IMPULSE)
         v[:, arms] = v_arms
 
     def _chunk_step(self, q, qd, tau):
