@@ -308,3 +308,27 @@ def test_bad_scenarios_fail_the_dataset_schema(runs):
         PoseScenarios([3])
     with pytest.raises(ValueError, match="scenarios is empty"):
         PoseScenarios([])
+
+
+def test_advance_poses_is_the_numpy_update_bit_for_bit():
+    """The compiled closed-loop step equals its NumPy definition exactly, with actions past the clip and
+    headings that wrap past +-pi."""
+    from reprolib.lane.imitation import to_env_units
+    from reprolib.lane.pose_env import advance_poses, denormalise_action
+    from reprolib.lane.track import wrap_angle
+
+    rng = np.random.default_rng(3)
+    M, k = 400, 5
+    mean = rng.uniform(-3.0, 3.0, (M, 3)).astype(np.float32)
+    pose = np.column_stack([rng.uniform(-2, 2, M), rng.uniform(-1, 1, M), rng.uniform(-np.pi, np.pi, M)])
+    pose[:50, 2] = np.pi - rng.uniform(0, 1e-3, 50)                  # a step of up to 0.5 * 2 pi wraps these
+    window = normalise_poses(rng.uniform(-1, 1, (M, k, 3)))
+    raw = pose + denormalise_action(to_env_units(mean))
+    want_pose = raw.copy()
+    want_pose[:, 2] = wrap_angle(raw[:, 2])
+    want_window = np.concatenate([window[:, 1:], normalise_poses(want_pose)[:, None]], axis=1)
+    new_pose = np.empty((M, 3))
+    advance_poses(mean, pose, window, new_pose)
+    assert np.abs(mean).max() > 1 and (raw[:, 2] >= np.pi).sum() > 10     # clip and wrap exercised
+    for got, want in ((pose, want_pose), (new_pose, want_pose), (window, want_window)):
+        np.testing.assert_array_equal(got, want)

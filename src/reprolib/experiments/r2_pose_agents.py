@@ -104,6 +104,7 @@ from typing import Annotated
 
 import numpy as np
 import pandas as pd
+import torch
 from pydantic import Field, NonNegativeInt, PositiveInt, field_validator
 from stable_baselines3 import A2C, PPO
 from stable_baselines3.common.callbacks import CheckpointCallback
@@ -117,11 +118,11 @@ from ..lane.pose_env import (
     N_HISTORY,
     LanePoseEnv,
     PoseScenarios,
-    denormalise_action,
+    advance_poses,
     normalise_poses,
 )
 from ..lane.pose_reward import WINDOW, RewardParams, expert_replay_score
-from ..lane.track import Track, wrap_angle
+from ..lane.track import Track
 from ..pipeline.artifacts import atomic_path, write_json
 from ..pipeline.params import notebook_params
 from .r2_lane_dataset import beside_paper, draw_track
@@ -473,19 +474,19 @@ def policy_closed_loop(policy, history, n_steps: int) -> np.ndarray:
     if (k, 3) != want:
         raise ValueError(f"history has {k} poses per robot, the policy observes {want[0]}")
     out = np.empty((B, int(n_steps) + 1, N, 3))
-    out[:, 0] = pose = hist[:, :, -1]
+    out[:, 0] = hist[:, :, -1]
+    pose = hist[:, :, -1].reshape(B * N, 3).copy()
     # The observation window is kept normalised: each new pose is normalised once, when it is made (the
     # scaling is element-wise, so the window equals normalise_poses of the raw window, bit for bit).
-    window = normalise_poses(hist)
+    window = normalise_poses(hist).reshape(B * N, k, 3)
+    obs = torch.empty((B * N, k, 3), dtype=torch.float32, device=policy.device)
+    new_pose = np.empty((B * N, 3))
     with il.evaluating(policy):
-        actor = il.compiled_actor(policy, window.reshape(B * N, k, 3))
+        actor = il.compiled_actor(policy, window)
         for t in range(int(n_steps)):
-            u = il.mean_actions(policy, window.reshape(B * N, k, 3), actor)
-            pose = pose + denormalise_action(il.to_env_units(u)).reshape(B, N, 3)
-            pose[..., 2] = wrap_angle(pose[..., 2])
-            window[:, :, :-1] = window[:, :, 1:]
-            window[:, :, -1] = normalise_poses(pose)
-            out[:, t + 1] = pose
+            obs.copy_(torch.from_numpy(window))           # float32, as mean_actions converts it
+            advance_poses(actor(obs).cpu().numpy(), pose, window, new_pose)
+            out[:, t + 1] = new_pose.reshape(B, N, 3)
     return out
 
 

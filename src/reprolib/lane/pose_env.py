@@ -67,6 +67,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import gymnasium as gym
+import numba
 import numpy as np
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv
@@ -95,6 +96,29 @@ def normalise_poses(poses):
     p = np.array(poses, dtype=np.float64)
     p[..., 2] = wrap_angle(p[..., 2])
     return minmax_scale(p, POSE_LO, POSE_HI)[0]
+
+
+# Compiled because a policy's closed loop makes one such update per step and NumPy's ~15 small array ops cost
+# more than the policy network itself (issue "R2 part 2": 100x the simulator); no library has this update.
+@numba.njit(cache=True)
+def advance_poses(mean, pose, window, new_pose):  # pragma: no cover (compiled; tests compare it with NumPy)
+    """One closed-loop step from a policy's mean outputs, in place, bit for bit the NumPy composition
+    ``pose <- pose + denormalise_action(clip(mean, -1, 1) * ACTION_HIGH)`` (theta wrapped), the normalised
+    observation window ``(M, k, 3)`` shifted by one with ``normalise_poses(pose)`` appended, and ``new_pose (M, 3)``
+    the new pose. ``mean (M, 3)`` (policy units, any float dtype), ``pose (M, 3)`` (m, m, rad)."""
+    M, k = window.shape[0], window.shape[1]
+    for m in range(M):
+        for c in range(3):
+            u = min(max(np.float64(mean[m, c]), -1.0), 1.0)
+            p = pose[m, c] + u * ACTION_HIGH[c] * POSE_SPAN[c]
+            if c == 2:
+                p = (p + math.pi) % (2.0 * math.pi) - math.pi
+            pose[m, c] = new_pose[m, c] = p
+            for j in range(k - 1):
+                window[m, j, c] = window[m, j + 1, c]
+            if c == 2:                       # normalise_poses wraps theta again (a no-op but for round-off)
+                p = (p + math.pi) % (2.0 * math.pi) - math.pi
+            window[m, k - 1, c] = (p - POSE_LO[c]) / POSE_SPAN[c]
 
 
 def denormalise_action(action):
