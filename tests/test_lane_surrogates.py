@@ -332,6 +332,32 @@ def test_bad_arguments(runs, scaler):
         OracleSurrogate(runs[0], 3, 2, scaler=scaler)(torch.zeros(1, N_ROBOTS, 3, 4, dtype=torch.float64))
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_compiled_feedback_step_is_the_numpy_update_bit_for_bit(dtype):
+    """rollout._feed_back (one closed-loop step, compiled) equals the NumPy update it replaced, exactly, for both
+    model dtypes and with headings wrapping past +-pi."""
+    from reprolib.lane.rollout import _feed_back
+    from reprolib.lane.windows import pose_features
+
+    rng = np.random.default_rng(5)
+    B, N, n = 3, 20, 4
+    y = rng.uniform(-1, 2, (B, N, 3)).astype(dtype)
+    pose = np.concatenate([rng.uniform(-2, 2, (B, N, 2)), rng.uniform(np.pi - 0.05, np.pi, (B, N, 1))], axis=2)
+    hist = rng.uniform(0, 1, (B, N, n, 4)).astype(dtype)
+    in_lo, in_span = np.array([-2.0, -1.0, -1.0, -1.0]), np.array([4.0, 2.0, 2.0, 2.0])
+    out_lo, out_span = np.array([-0.01, -0.01, -0.02]), np.array([0.02, 0.02, 0.04])
+    want_pose = pose + (y * out_span + out_lo)
+    assert (want_pose[..., 2] >= np.pi).any()                       # some headings wrap
+    want_pose[..., 2] = np.remainder(want_pose[..., 2] + np.pi, 2.0 * np.pi) - np.pi
+    want_hist = hist.copy()
+    want_hist[:, :, :-1] = hist[:, :, 1:]
+    want_hist[:, :, -1] = (pose_features(want_pose) - in_lo) / in_span
+    out = np.empty((B, N, 3))
+    _feed_back(y, pose, out, hist, in_lo, in_span, out_lo, out_span)
+    for got, want in ((pose, want_pose), (out, want_pose), (hist, want_hist)):
+        np.testing.assert_array_equal(got, want)
+
+
 @pytest.mark.parametrize("name", ["mlp", "gat"])
 def test_lean_closed_loop_equals_the_plain_feedback_loop(name, runs, scaler):
     """closed_loop's in-place NumPy loop is the plain torch loop (predict_deltas + shift_history) exactly."""

@@ -19,15 +19,17 @@ Pose layouts: closed loop ``(B, T, N, 3)`` (time on axis 1); windows / open loop
 """
 from __future__ import annotations
 
+import math
 import time
 from typing import Mapping, Sequence
 
+import numba
 import numpy as np
 import torch
 
 from .surrogates import Surrogate
 from .track import Track, wrap_angle
-from .windows import N_FEATURES, Scaler, Windows, pose_features, run_poses
+from .windows import Scaler, Windows, pose_features, run_poses
 
 
 def _as_past(model: Surrogate, initial_history) -> torch.Tensor:
@@ -63,9 +65,8 @@ def closed_loop(model: Surrogate, initial_history, n_steps: int) -> np.ndarray:
 
     The same arithmetic as ``shift_history(past, model.predict_deltas(past)[:, :, 0])`` per step, written
     lean because this loop IS the surrogate's simulation time (Table 6.1): the scaled feature history is
-    kept and shifted in place (only the new pose is featurised and scaled), the element-wise work is
-    NumPy on small arrays (~1 us per op against ~5-10 us for a torch op), and only ``model.forward``
-    runs in torch, under ``inference_mode``."""
+    kept and shifted in place (only the new pose is featurised and scaled, by the compiled
+    :func:`_feed_back`), and only ``model.forward`` runs in torch, under ``inference_mode``."""
     if not (isinstance(n_steps, (int, np.integer)) and n_steps >= 0):
         raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
     past = _as_past(model, initial_history).numpy()
@@ -79,24 +80,40 @@ def closed_loop(model: Surrogate, initial_history, n_steps: int) -> np.ndarray:
     pose = past[:, :, -1].copy()                          # (B, N, 3) float64
     out = np.empty((B, int(n_steps) + 1, N, 3))
     out[:, 0] = pose
-    feat = np.empty((B, N, N_FEATURES))
     was_training = model.training
     model.eval()
     try:
         with torch.inference_mode():
             for t in range(int(n_steps)):
                 y = model(hist_t)[:, :, 0].numpy()        # scaled first delta (B, N, 3)
-                pose += y * out_span + out_lo
-                pose[..., 2] = np.remainder(pose[..., 2] + np.pi, 2.0 * np.pi) - np.pi
-                out[:, t + 1] = pose
-                feat[..., :2] = pose[..., :2]
-                np.cos(pose[..., 2], out=feat[..., 2])
-                np.sin(pose[..., 2], out=feat[..., 3])
-                hist[:, :, :-1] = hist[:, :, 1:].copy()
-                hist[:, :, -1] = (feat - in_lo) / in_span
+                _feed_back(y, pose, out[:, t + 1], hist, in_lo, in_span, out_lo, out_span)
     finally:
         model.train(was_training)
     return out
+
+
+# Compiled because NumPy's ~10 small array ops per step cost a third of a closed loop's time (R2 Table 6.1's
+# simulation time); no library has this update. The arithmetic is NumPy's, operation for operation (no fastmath).
+@numba.njit(cache=True)
+def _feed_back(y, pose, out, hist, in_lo, in_span, out_lo, out_span):  # pragma: no cover (compiled)
+    """One feedback step in place, bit for bit the NumPy ``pose += y * out_span + out_lo`` (theta wrapped to
+    [-pi, pi)), ``out[:] = pose``, the scaled history ``(B, N, n, 4)`` shifted by one step with the scaled features
+    ``[x, y, cos theta, sin theta]`` of the new pose appended (cast to the history's dtype)."""
+    B, N, n = hist.shape[0], hist.shape[1], hist.shape[2]
+    for b in range(B):
+        for r in range(N):
+            for c in range(3):
+                pose[b, r, c] += y[b, r, c] * out_span[c] + out_lo[c]
+            theta = (pose[b, r, 2] + math.pi) % (2.0 * math.pi) - math.pi
+            pose[b, r, 2] = theta
+            for c in range(3):
+                out[b, r, c] = pose[b, r, c]
+            for j in range(n - 1):
+                for c in range(4):
+                    hist[b, r, j, c] = hist[b, r, j + 1, c]
+            feat = (pose[b, r, 0], pose[b, r, 1], math.cos(theta), math.sin(theta))
+            for c in range(4):
+                hist[b, r, n - 1, c] = (feat[c] - in_lo[c]) / in_span[c]
 
 
 def time_closed_loop(model: Surrogate, initial_history, n_steps: int) -> tuple[np.ndarray, dict]:
