@@ -189,11 +189,13 @@ class _LSTMNet(nn.Module):
         h = c = seq                                         # placeholders for the tracer; set at t = 0
         for layer in range(self.layers):
             wih, whh, b = getattr(self, f"wih{layer}"), getattr(self, f"whh{layer}"), getattr(self, f"b{layer}")
+            # the input projections of all n steps in one product (the weight is read once, not n times)
+            proj = torch.addmm(b, seq.reshape(-1, seq.shape[-1]), wih).reshape(seq.shape[0], n, 4 * H)
             outs = []
             for t in range(n):
                 # in place on fresh tensors: at B = 100 scenes a gate array is ~2 MB and a new one per op
                 # costs more than the op (fresh pages)
-                g = torch.addmm(b, seq[:, t], wih)          # (BN, 4H), gates i, f, o | g
+                g = proj[:, t]                              # (BN, 4H), gates i, f, o | g
                 if t > 0:
                     g.addmm_(h, whh)
                 g[:, :3 * H].sigmoid_()
