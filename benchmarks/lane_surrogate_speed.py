@@ -1,9 +1,9 @@
 """Lane surrogates (R2 chapter 3) against the ground-truth PyBullet simulator, measured side by side in one run.
 
 Loads the surrogates saved by ``r2/20_lane_surrogates`` (``<root>/data/r2/surrogates/<name>.pt``), builds their
-exact inference-only rewrites (:func:`reprolib.lane.fast_inference.fast_surrogate`, same weights: ``<name>_fast``)
-and runs :func:`reprolib.experiments.r2_lane_surrogates.timing` on both: one 20-robot scenario of ``--steps``
-steps of 32 ms (5625 = 180 s) in the simulator (control loop) and each surrogate's closed loop of the same
+exact inference-only rewrites (:func:`reprolib.lane.fast_inference.fast_surrogate`, same weights: ``<name>_fast``;
+``fast_path`` in the record: whether the traced or the eager rewrite was the faster on that shape) and runs
+:func:`reprolib.experiments.r2_lane_surrogates.timing` on both: one 20-robot scenario of ``--steps`` steps of 32 ms (5625 = 180 s) in the simulator (control loop) and each surrogate's closed loop of the same
 length, alone and batched over ``--scenes`` scenes, one thread, best of ``--repeats`` for both sides. Plain and
 fast models alternate, after the one simulator run, so both see the same machine.
 
@@ -180,6 +180,8 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
                                         ("forward_step_us", 1e6 * float(t.loc[key, "single_forward_s"]) / steps),
                                         ("speedup", float(t.loc[key, "speedup_single"])))}
             single[n]["fast_over_plain"] = single[n]["plain_step_us"] / single[n]["fast_step_us"]
+            paths = {shape[0]: path for shape, path in fast[n].paths.items()}   # by scene count
+            single[n]["fast_path"], row["fast_path"] = paths.get(1), paths.get(scenes)
 
     extensions = {n: {"step_us": 1e6 * float(t.loc[n, "single_s"]) / steps, "speedup_single": float(t.loc[n, "speedup_single"]),
                       "speedup_batched": float(t.loc[n, "speedup_batched"]),

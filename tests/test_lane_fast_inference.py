@@ -175,3 +175,23 @@ def test_prepare_traces_ahead_and_keeps_the_timer(scaler):
     with torch.no_grad():
         assert max_diff(fast(x), fast._plain(x)) <= TOL
     assert len(fast._cache) == 2                # no new trace for a prepared shape
+
+
+def test_the_faster_of_traced_and_eager_is_kept_per_shape(scaler):
+    """_faster keeps the quicker (graph, net) pair, whichever it is; paths reports the choice per shape."""
+    import time as _time
+
+    from reprolib.lane.fast_inference import _faster
+
+    def slow(x):
+        _time.sleep(0.002)
+        return x
+
+    def quick(x):
+        return x
+
+    x = torch.zeros(1, 3)
+    assert _faster((None, quick), (None, slow), x, rounds=1, budget_s=0.0)[1] is quick
+    assert _faster((None, slow), (None, quick), x, rounds=1, budget_s=0.0)[1] is quick
+    model = fast_surrogate(make_surrogate("mlp", 2, 1, 4, scaler=scaler, seed=0)).prepare(1, 3)
+    assert set(model.paths.values()) <= {"traced", "eager"} and {s[0] for s in model.paths} == {1, 3}

@@ -38,7 +38,9 @@ The rewrites (measured causes: the review in issue 13)
 
 Traced graphs are specialised to one input shape: a small cache keeps one per history shape and dtype (a
 closed loop uses one shape for all its steps); tracing costs some ms the first time a shape is seen, so a
-timed caller traces ahead with :meth:`FastSurrogate.prepare` (``fast_surrogate(m).prepare(1, 100)``).
+timed caller traces ahead with :meth:`FastSurrogate.prepare` (``fast_surrogate(m).prepare(1, 100)``). For each
+shape the traced graph is kept only if it is faster than the eager rewrite on it (:func:`_faster`: freezing
+splits every ``addmm`` into ``mm`` + ``add``, which costs more than the saved Python overhead on large batches).
 
 Why hand-written (no maintained library does this for CPU inference of these shapes)
 -------------------------------------------------------------------------------------
@@ -59,6 +61,7 @@ same network) from its layer shapes, for the benchmark's achieved-GFLOP/s figure
 """
 from __future__ import annotations
 
+import math
 import time
 import warnings
 
@@ -309,6 +312,32 @@ class _Graph(nn.Module):
         return adj if self.dtype is None else adj.to(self.dtype)
 
 
+def _faster(traced: tuple, eager: tuple, x: torch.Tensor, rounds: int = 3, budget_s: float = 0.01) -> tuple:
+    """The faster of the traced and the eager ``(graph, net)`` on ``x``: the best single call of each, over
+    ``rounds`` alternating rounds of at least ``budget_s`` seconds (and 3 calls) per candidate, after a warm-up.
+
+    Freezing decomposes ``addmm`` into ``mm`` + ``add`` (a fresh output per bias add): on one scene the traced
+    graph still wins (no Python per op, about 1.3x), but on 100 scenes the eager rewrite measured up to 1.9x
+    faster for the MLP and the LSTM, so the choice is measured per input shape."""
+    def run(fns):
+        graph, net = fns
+        return net(x) if graph is None else net(x, graph(x))
+
+    best = [math.inf, math.inf]
+    with torch.inference_mode():
+        for fns in (traced, eager):
+            run(fns)
+        for _ in range(rounds):
+            for k, fns in enumerate((traced, eager)):
+                start, calls = time.perf_counter(), 0
+                while calls < 3 or time.perf_counter() - start < budget_s:
+                    t0 = time.perf_counter()
+                    run(fns)
+                    best[k] = min(best[k], time.perf_counter() - t0)
+                    calls += 1
+    return traced if best[0] <= best[1] else eager
+
+
 # -- the wrapper -------------------------------------------------------------------------------------------
 class FastSurrogate(Surrogate):
     """Inference-only twin of a trained surrogate (module docstring); build it with :func:`fast_surrogate`."""
@@ -349,7 +378,8 @@ class FastSurrogate(Surrogate):
                            "fast_surrogate(model.to(...))")
 
     def _compiled(self, history: torch.Tensor):
-        """``(graph, net)`` for this input shape: traced + frozen (cached), or eager with ``trace=False``."""
+        """``(graph, net)`` for this input shape (cached): the faster of traced + frozen and eager (:func:`_faster`;
+        which one is in :attr:`paths`), or eager with ``trace=False``."""
         key = (history.shape, history.dtype)
         fns = self._cache.get(key)
         if fns is not None:
@@ -372,10 +402,16 @@ class FastSurrogate(Surrogate):
                     fns = (graph, frozen(self._net, x, graph(x)))
                 else:
                     fns = (None, frozen(self._net, x))
+            fns = _faster(fns, (self._graph, self._net), x)
         if len(self._cache) >= _MAX_TRACED_SHAPES:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = fns
         return fns
+
+    @property
+    def paths(self) -> dict[tuple, str]:
+        """``{history shape: "traced" or "eager"}`` of the shapes seen so far (the network each one runs)."""
+        return {tuple(shape): "eager" if fns[1] is self._net else "traced" for (shape, _), fns in self._cache.items()}
 
     def prepare(self, *batch_sizes: int, n_robots: int | None = None) -> FastSurrogate:
         """Trace (and warm up) the network for histories of these scene counts now, so that no timed call
