@@ -26,7 +26,6 @@ from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
-import scipy.stats
 
 AGGREGATE_KEYS = ("n_runs", "n_healthy", "iqm_all", "iqm_all_low", "iqm_all_high", "iqm_healthy",
                   "iqm_healthy_low", "iqm_healthy_high", "success_rate", "success_low", "success_high",
@@ -45,6 +44,8 @@ def _check_scores(scores, name: str = "scores") -> np.ndarray:
 
 def iqm(scores) -> float:
     """Interquartile mean over all runs x tasks (25 % trimmed from each end; < 4 values: plain mean)."""
+    import scipy.stats  # here, not at the top: ~0.5 s that the executor's workers, which never call it, skip
+
     return float(scipy.stats.trim_mean(_check_scores(scores).ravel(), proportiontocut=0.25))
 
 

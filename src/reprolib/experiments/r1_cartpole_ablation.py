@@ -65,7 +65,6 @@ from typing import Annotated
 
 import numpy as np
 import pandas as pd
-import scipy.stats
 from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt
 
 from ..analysis.prediction_metrics import STATE_DIM, bootstrap_ci, fit_minmax, zeros_baseline
@@ -477,6 +476,8 @@ def variant_metrics(v: Variant, runs: list[dict], train: dict, test: dict, r1_30
     """The full metric set of one variant (un-prefixed names): :data:`MEASURED` and their CIs from ``runs``
     (one :func:`fit_and_evaluate` result per seed), every other r1/30 name carried over (MSEs rescaled to
     the variant's eq. 21 reading)."""
+    import scipy.stats  # here, not at the top: ~0.5 s that the executor's workers, which never call it, skip
+
     test_name, train_name, zero_name = eval_names(v)
     t = [r["mse_t"][test_name] for r in runs]
     tr = [r["mse_t"][train_name] for r in runs]
@@ -509,6 +510,8 @@ def nn_anchor_metrics(results: dict, r1_30: dict, params: CartpoleAblationParams
     ``results`` (:func:`run_nn_anchor_models`), every other r1/30 name carried over. An unbuildable depth
     (absent from ``results``) gets NaN for its measured names -- never r1/30's value under this variant's
     name; the depth summaries (min test / train, Spearman over depths) use the built depths, NaN below 2 / 3."""
+    import scipy.stats  # here, not at the top: ~0.5 s that the executor's workers, which never call it, skip
+
     m = {}
     for d in NN_ANCHOR_DEPTHS:
         names = (f"mse_traj_nn_d{d}_test", f"mse_traj_nn_d{d}_train", f"zero_theta_ratio_nn_d{d}")

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import scipy.stats
 from typing import Annotated
 
 from pydantic import Field, NonNegativeInt, PositiveInt
@@ -141,6 +140,8 @@ def _one_step_task(spec: tuple) -> dict:
 def ensemble_study(data: dict, scaler, config: TrajectoryConfig, params: CartpoleModelsParams) -> dict:
     """Section 7.3: members' test MSE against the ensemble mean's, and spread against error (each member
     one executor task)."""
+    import scipy.stats  # here, not at the top: ~0.5 s that the executor's workers, which never call it, skip
+
     seeds = [params.seed + 1000 + k for k in range(params.ensemble_size)]
     members = run_tasks(_member_task, [(data["train"], config, s) for s in seeds], desc="ensemble members")
     test = data["test"]
@@ -229,6 +230,8 @@ def divergence_step(mse_t: np.ndarray, baseline_t: np.ndarray) -> int:
 
 def metrics(study: dict, tabs: dict) -> dict:
     """Headline numbers for the claims (names used by data/claims/registry.csv)."""
+    import scipy.stats  # here, not at the top: ~0.5 s that the executor's workers, which never call it, skip
+
     t1 = tabs["r1_table1_model_comparison_cartpole"].set_index("type")
     t2 = tabs["r1_table2_depth_cartpole"].set_index(["depth", "eval_set"])
     t3 = tabs["r1_table3_no_policy_cartpole"].set_index(["policy", "no_policy"])

@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import scipy.stats
 from pydantic import NonNegativeInt, PositiveInt
 
 from ..analysis.prediction_metrics import fit_minmax, zeros_baseline
@@ -122,6 +121,8 @@ def tables(study: dict, params: ReacherModelsParams) -> dict[str, pd.DataFrame]:
 
 def metrics(study: dict, tabs: dict) -> dict:
     """Headline numbers for the claims (names used by data/claims/registry.csv)."""
+    import scipy.stats  # here, not at the top: ~0.5 s that the executor's workers, which never call it, skip
+
     t4 = tabs["r1_table4_model_comparison_reacher"].set_index("type")
     t5 = tabs["r1_table5_depth_reacher"].set_index(["depth", "eval_set"])
     t6 = tabs["r1_table6_no_policy_reacher"].set_index(["policy", "no_policy"])

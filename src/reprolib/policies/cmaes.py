@@ -40,14 +40,17 @@ not interfere and the same seed always gives the same result.
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
-import cma
 import numpy as np
 import scipy.linalg
 
 from ..envs.cartpole import (Q_LQR, R_LQR, CartPoleParams, failed, linearize, lqr_cost, rollout,
                              sample_initial_states)
 from .nn import CARTPOLE_NN_CLASSES, cartpole_policy, layer_sizes, n_params
+
+if TYPE_CHECKING:
+    import cma
 
 OBJECTIVES = ("lqr_cost_to_go", "lqr_cost", "survival")
 DEFAULT_OBJECTIVE = "lqr_cost_to_go"
@@ -182,6 +185,8 @@ class LockstepRun:
     def start_from_zero(cls, n_params: int, sigma0: float, options: dict, rng: np.random.Generator,
                         start) -> "LockstepRun":
         """A run from the zero vector with step size ``sigma0``; pycma's seed is drawn from ``rng``."""
+        import cma  # here, not at the top: pycma imports matplotlib (~0.4 s), which workers that only fit models skip
+
         holder = _OwnGlobalRandomState()
         with holder:
             es = cma.CMAEvolutionStrategy(n_params * [0.0], sigma0, {**options, "seed": int(rng.integers(1, 2**31 - 1))})

@@ -27,11 +27,11 @@ to an uninterrupted one. Removing the cache once the dataset is saved is the cal
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata
 import json
 import sys
 from pathlib import Path
 
-import cma
 import numpy as np
 from tqdm.auto import tqdm
 
@@ -82,7 +82,7 @@ def chunk_file(cache_dir: Path | str, seed: int, k: int, chunk_args: tuple) -> P
     key = hashlib.sha256(json.dumps(chunk_args, sort_keys=True, default=repr).encode())
     for module in _CHUNK_CODE:
         key.update(Path(sys.modules[module].__file__).read_bytes())
-    key.update(f"cma {cma.__version__} numpy {np.__version__}".encode())
+    key.update(f"cma {importlib.metadata.version('cma')} numpy {np.__version__}".encode())
     return Path(cache_dir) / f"seed{seed}_chunk{k:04d}_{key.hexdigest()[:16]}.npz"
 
 
