@@ -42,10 +42,11 @@ Record ``lane_pose_policy_closed_loop``:
     value    = 1 / wall seconds for a policy network to drive the 20 robots of the first test scene for
                ``--steps`` steps (5625 = 180 s at 32 ms):
                :func:`~reprolib.experiments.r2_pose_agents.policy_closed_loop`, the actor's mean on the batch of 20
-               observations every step, traced and frozen once per rollout (``lane.imitation.compiled_actor``,
-               bit-identical to the eager SB3 network) in one no-grad scope, the observation window kept
-               normalised (as ``time_closed_loop`` of the stage); the policy is
-               the PPO trained for the previous record (speed does not depend on the weights)
+               observations every step, traced and frozen once per policy and batch shape (``lane.imitation.
+               compiled_actor``, bit-identical to the eager SB3 network; the warm-up rollout, outside the timing,
+               traces it, as the world building is outside the simulator's), in one no-grad scope, the per-step
+               pose update compiled (``lane.pose_env.advance_poses``); the policy is the PPO trained for the
+               previous record (speed does not depend on the weights)
     baseline = 1 / wall seconds for our PyBullet lane simulator to run the same scenario (its 20 robots, rebuilt
                from the recorded file) for ``--steps`` steps: control loop only (world building excluded), timed
                over ``--sim-steps`` steps and scaled linearly to ``--steps`` (``simulator_scaled``; run in full

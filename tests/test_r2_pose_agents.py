@@ -177,10 +177,18 @@ def test_compiled_actor_is_the_eager_actor_and_falls_back_when_it_cannot_be(data
         for seed in range(3):
             x = torch.as_tensor(np.random.default_rng(seed).uniform(0, 1, (20, 5, 3)), dtype=torch.float32)
             assert torch.equal(actor(x), il.actor_mean(policy, x))
+        assert il.compiled_actor(policy, obs) is actor                 # kept while the weights are unchanged
+        with torch.no_grad():
+            policy.action_net.weight.add_(0.1)                         # an in-place update (as an optimiser step)
+        retraced = il.compiled_actor(policy, obs)
+        assert retraced is not actor
+        x = torch.as_tensor(obs, dtype=torch.float32)
+        assert torch.equal(retraced(x), il.actor_mean(policy, x))
         monkeypatch.setattr(torch.jit, "trace", lambda *a, **kw: (_ for _ in ()).throw(RuntimeError("untraceable")))
-        eager = il.compiled_actor(policy, obs)
+        other = il.make_policy(obs_space(data), 2)
+        eager = il.compiled_actor(other, obs)
         assert not isinstance(eager, torch.jit.ScriptModule)
-        np.testing.assert_array_equal(il.mean_actions(policy, obs, eager), il.policy_actions(policy, obs))
+        np.testing.assert_array_equal(il.mean_actions(other, obs, eager), il.policy_actions(other, obs))
 
 
 def test_checkpoints_resume_and_reset(root, data):

@@ -66,6 +66,7 @@ import dataclasses
 import math
 import time
 import warnings
+import weakref
 from collections.abc import Callable, Mapping
 
 import gymnasium as gym
@@ -200,15 +201,24 @@ class _ActorMean(torch.nn.Module):
         return actor_mean(self.policy, obs)
 
 
+_COMPILED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()   # policy -> {(shape, dtype, versions): actor}
+
+
 def compiled_actor(policy: ActorCriticPolicy, example_obs) -> Callable[[torch.Tensor], torch.Tensor]:
     """:func:`actor_mean` of ``policy`` (in evaluation mode, under ``no_grad``) as a traced and frozen TorchScript
     module, for a loop that calls it on batches shaped like ``example_obs``: the same kernels without Python's
     per-module dispatch (about 2x faster for SB3's 64 x 64 MLP on 20 observations here). It is used only if it
     reproduces the eager :func:`actor_mean` bit for bit on ``example_obs``; otherwise the eager function is returned.
+    Tracing and freezing take ~30 ms, so the result is kept per policy and batch shape while the policy's weights
+    are unchanged (their tensors' version counters, which every in-place update such as an optimiser step bumps).
     Hand-written on purpose: SB3 has no compiled inference path; this is torch.jit's trace + freeze, checked.
     torch 2.13 marks torch.jit deprecated in favour of ``torch.compile``, whose fused kernels are not bit-identical
     to the eager ones (the closed-loop results would change); where torch.jit is gone, the eager actor is used."""
     example_obs = torch.as_tensor(np.asarray(example_obs), dtype=torch.float32, device=policy.device)
+    key = (tuple(example_obs.shape), tuple((p.data_ptr(), p._version) for p in policy.parameters()))
+    cached = _COMPILED.setdefault(policy, {})
+    if key in cached:
+        return cached[key]
     eager = actor_mean(policy, example_obs)
     try:
         with warnings.catch_warnings():
@@ -217,7 +227,9 @@ def compiled_actor(policy: ActorCriticPolicy, example_obs) -> Callable[[torch.Te
         same = torch.equal(frozen(example_obs), eager)
     except (AttributeError, RuntimeError, TypeError):   # no torch.jit, or an untraceable custom policy: stay eager
         same = False
-    return frozen if same else (lambda obs: actor_mean(policy, obs))
+    cached.clear()                                      # keep one: the weights or the batch shape changed
+    cached[key] = frozen if same else (lambda obs: actor_mean(policy, obs))
+    return cached[key]
 
 
 def policy_actions(policy: ActorCriticPolicy, obs) -> np.ndarray:
