@@ -530,13 +530,16 @@ def time_closed_loop(policy, ref: dict, n_steps: int) -> float:
 
 
 def simulation_timing(policies: Mapping[tuple, object], ref: dict, params) -> pd.DataFrame:
-    """Wall-clock: ``model, seed, steps, robots, simulation_s`` (first seed of every model)."""
+    """Wall-clock: ``model, seed, steps, robots, simulation_s`` (first seed of every model; after a one-step warm-up
+    that traces the actor, :func:`~reprolib.lane.imitation.compiled_actor`)."""
     rows, seen = [], set()
     with seeded_torch(0, 1):
         for (m, s), p in policies.items():
             if m in seen:
                 continue
             seen.add(m)
+            # warm-up: traces the actor for this shape, set-up as the simulator's world building is
+            policy_closed_loop(p, ref["history"][:1], 1)
             rows.append({"model": m, "seed": s, "steps": params.timing_steps, "robots": int(ref["history"].shape[1]),
                          "simulation_s": time_closed_loop(p, ref, params.timing_steps)})
     return pd.DataFrame(rows)
