@@ -201,7 +201,7 @@ class _ActorMean(torch.nn.Module):
         return actor_mean(self.policy, obs)
 
 
-_COMPILED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()   # policy -> {(shape, dtype, versions): actor}
+_COMPILED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()   # policy -> {(shape, weights): frozen or None}
 
 
 def compiled_actor(policy: ActorCriticPolicy, example_obs) -> Callable[[torch.Tensor], torch.Tensor]:
@@ -217,8 +217,15 @@ def compiled_actor(policy: ActorCriticPolicy, example_obs) -> Callable[[torch.Te
     example_obs = torch.as_tensor(np.asarray(example_obs), dtype=torch.float32, device=policy.device)
     key = (tuple(example_obs.shape), tuple((p.data_ptr(), p._version) for p in policy.parameters()))
     cached = _COMPILED.setdefault(policy, {})
-    if key in cached:
-        return cached[key]
+    if key not in cached:
+        cached.clear()                                  # keep one: the weights or the batch shape changed
+        cached[key] = _frozen_actor(policy, example_obs)
+    frozen = cached[key]                                # None: the eager actor (no reference to policy kept)
+    return frozen if frozen is not None else (lambda obs: actor_mean(policy, obs))
+
+
+def _frozen_actor(policy: ActorCriticPolicy, example_obs: torch.Tensor):
+    """The traced + frozen :func:`actor_mean` if it reproduces the eager one on ``example_obs`` exactly, else None."""
     eager = actor_mean(policy, example_obs)
     try:
         with warnings.catch_warnings():
@@ -227,9 +234,7 @@ def compiled_actor(policy: ActorCriticPolicy, example_obs) -> Callable[[torch.Te
         same = torch.equal(frozen(example_obs), eager)
     except (AttributeError, RuntimeError, TypeError):   # no torch.jit, or an untraceable custom policy: stay eager
         same = False
-    cached.clear()                                      # keep one: the weights or the batch shape changed
-    cached[key] = frozen if same else (lambda obs: actor_mean(policy, obs))
-    return cached[key]
+    return frozen if same else None
 
 
 def policy_actions(policy: ActorCriticPolicy, obs) -> np.ndarray:
