@@ -3,9 +3,10 @@
 Loads the surrogates saved by ``r2/20_lane_surrogates`` (``<root>/data/r2/surrogates/<name>.pt``), builds their
 exact inference-only rewrites (:func:`reprolib.lane.fast_inference.fast_surrogate`, same weights: ``<name>_fast``;
 ``fast_path`` in the record: whether the traced or the eager rewrite was the faster on that shape) and runs
-:func:`reprolib.experiments.r2_lane_surrogates.timing` on both: one 20-robot scenario of ``--steps`` steps of 32 ms (5625 = 180 s) in the simulator (control loop) and each surrogate's closed loop of the same
-length, alone and batched over ``--scenes`` scenes, one thread, best of ``--repeats`` for both sides. Plain and
-fast models alternate, after the one simulator run, so both see the same machine.
+:func:`reprolib.experiments.r2_lane_surrogates.timing` on both: one 20-robot scenario of ``--steps`` steps of 32 ms
+(5625 = 180 s) in the simulator (control loop) and each surrogate's closed loop of the same length, alone and
+batched over ``--scenes`` scenes, one thread, best of ``--repeats`` for both sides. Plain and fast models
+alternate, after the one simulator run, so both see the same machine.
 
 Also measured in the same run (one thread): this machine's float32 matmul peak (a ``--peak-size`` square torch
 matmul, best of 3) and, per model, the batched bare forward passes (``--forward-steps`` of them on histories of

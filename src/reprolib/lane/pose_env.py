@@ -76,7 +76,7 @@ from reprolib.envs.registry import register
 
 from .dataset import _check, load_run, minmax_scale
 from .pose_reward import TERMS, WINDOW, RewardParams, step_reward, step_terms
-from .track import TABLE_2_1_X, TABLE_2_1_Y, Track, wrap_angle
+from .track import TABLE_2_1_X, TABLE_2_1_Y, Track, wrap_angle, wrap_scalar
 
 POSE_LO = np.array([TABLE_2_1_X[0], TABLE_2_1_Y[0], -math.pi])     # m, m, rad (R2 Table 2.1)
 POSE_HI = np.array([TABLE_2_1_X[1], TABLE_2_1_Y[1], math.pi])
@@ -112,12 +112,12 @@ def advance_poses(mean, pose, window, new_pose):  # pragma: no cover (compiled; 
             u = min(max(np.float64(mean[m, c]), -1.0), 1.0)
             p = pose[m, c] + u * ACTION_HIGH[c] * POSE_SPAN[c]
             if c == 2:
-                p = (p + math.pi) % (2.0 * math.pi) - math.pi
+                p = wrap_scalar(p)
             pose[m, c] = new_pose[m, c] = p
             for j in range(k - 1):
                 window[m, j, c] = window[m, j + 1, c]
             if c == 2:                       # normalise_poses wraps theta again (a no-op but for round-off)
-                p = (p + math.pi) % (2.0 * math.pi) - math.pi
+                p = wrap_scalar(p)
             window[m, k - 1, c] = (p - POSE_LO[c]) / POSE_SPAN[c]
 
 

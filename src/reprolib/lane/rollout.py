@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from .surrogates import Surrogate
-from .track import Track, wrap_angle
+from .track import Track, wrap_angle, wrap_scalar
 from .windows import Scaler, Windows, pose_features, run_poses
 
 
@@ -104,7 +104,7 @@ def _feed_back(y, pose, out, hist, in_lo, in_span, out_lo, out_span):  # pragma:
         for r in range(N):
             for c in range(3):
                 pose[b, r, c] += y[b, r, c] * out_span[c] + out_lo[c]
-            theta = (pose[b, r, 2] + math.pi) % (2.0 * math.pi) - math.pi
+            theta = wrap_scalar(pose[b, r, 2])
             pose[b, r, 2] = theta
             for c in range(3):
                 out[b, r, c] = pose[b, r, c]

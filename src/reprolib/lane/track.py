@@ -34,6 +34,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numba
 import numpy as np
 
 TABLE_2_1_X = (-2.119, 2.369)      # m, R2 Table 2.1
@@ -43,6 +44,12 @@ TABLE_2_1_Y = (-1.1267, 1.13)      # m, R2 Table 2.1
 def wrap_angle(a):
     """Angles (rad) wrapped to ``[-pi, pi)``."""
     return (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@numba.njit(cache=True, inline="always")
+def wrap_scalar(a: float) -> float:  # pragma: no cover (compiled)
+    """:func:`wrap_angle` of one float inside compiled loops, the same arithmetic bit for bit."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclasses.dataclass(frozen=True)
