@@ -177,11 +177,11 @@ def test_prepare_traces_ahead_and_keeps_the_timer(scaler):
     assert len(fast._cache) == 2                # no new trace for a prepared shape
 
 
-def test_the_faster_of_traced_and_eager_is_kept_per_shape(scaler):
-    """_faster keeps the quicker (graph, net) pair, whichever it is; paths reports the choice per shape."""
+def test_the_fastest_candidate_is_kept_per_shape(scaler):
+    """_fastest keeps the quickest (graph, net) pair, wherever it is; paths reports the choice per shape."""
     import time as _time
 
-    from reprolib.lane.fast_inference import _faster
+    from reprolib.lane.fast_inference import _fastest
 
     def slow(x):
         _time.sleep(0.002)
@@ -191,7 +191,49 @@ def test_the_faster_of_traced_and_eager_is_kept_per_shape(scaler):
         return x
 
     x = torch.zeros(1, 3)
-    assert _faster((None, quick), (None, slow), x, rounds=1, budget_s=0.0)[1] is quick
-    assert _faster((None, slow), (None, quick), x, rounds=1, budget_s=0.0)[1] is quick
+    assert _fastest({"a": (None, quick), "b": (None, slow)}, x, rounds=1, budget_s=0.0) == "a"
+    assert _fastest({"a": (None, slow), "b": (None, slow), "c": (None, quick)}, x, rounds=1, budget_s=0.0) == "c"
     model = fast_surrogate(make_surrogate("mlp", 2, 1, 4, scaler=scaler, seed=0)).prepare(1, 3)
     assert set(model.paths.values()) <= {"traced", "eager"} and {s[0] for s in model.paths} == {1, 3}
+    cnn = fast_surrogate(make_surrogate("cnn", 2, 1, 4, scaler=scaler, seed=0)).prepare(2)
+    assert set(cnn.paths.values()) <= {"traced", "eager", "traced, shifted conv", "eager, shifted conv"}
+    eager = fast_surrogate(make_surrogate("lstm", 2, 1, 4, scaler=scaler, seed=0), trace=False).prepare(2)
+    assert set(eager.paths.values()) <= {"eager", "numba"}              # no torch.jit with trace=False
+    mlp = fast_surrogate(make_surrogate("mlp", 2, 1, 4, scaler=scaler, seed=0), trace=False).prepare(2)
+    assert set(mlp.paths.values()) == {"eager"}                          # one candidate: nothing to measure
+
+
+@pytest.mark.parametrize("name,kwargs", [("cnn", {}), ("cnn", {"kernel": 4, "channels": 8}), ("cnn", {"kernel": 1}),
+                                         ("cnn", {"kernel": 5}), ("lstm", {}), ("lstm_matrix", {}),
+                                         ("lstm", {"hidden": 7})])
+def test_every_candidate_network_equals_the_plain_model(name, kwargs, scaler):
+    """Each network _fastest may pick (the CNN's shifted conv, the compiled one-layer LSTM), eager and traced,
+    equals the plain model to 1e-5, one scene and many; the variants are offered for these kinds."""
+    plain = model(name, scaler, seed=5, **kwargs)
+    fast = fast_surrogate(plain)
+    assert len(fast._nets) == 2
+    for B in (1, 7):
+        x = history(B, seed=B + 20)
+        with torch.no_grad():
+            ref = plain(x)
+            for label, net in fast._nets.items():
+                assert max_diff(net(x), ref) <= TOL, label
+                if isinstance(net, nn.Module):
+                    traced = torch.jit.freeze(torch.jit.trace(net.eval(), (x,), check_trace=False))
+                    assert max_diff(traced(x), ref) <= TOL, label
+
+
+@pytest.mark.parametrize("name", ["lstm", "lstm_matrix"])
+def test_compiled_lstm_keeps_the_nan_pattern_and_one_layer(name, scaler):
+    """NaN in, NaN out exactly where the plain LSTM gives it (no fast-math); two-layer LSTMs get no compiled twin."""
+    plain = model(name, scaler)
+    compiled = fast_surrogate(plain)._nets["numba"]
+    x = history(3, seed=2)
+    x[1, 4, 0, 2] = float("nan")
+    with torch.no_grad():
+        ref = plain(x)
+    out = compiled(x)
+    assert ref.isnan().any() and not ref[0].isnan().all()
+    assert torch.equal(out.isnan(), ref.isnan())
+    assert float((out - ref).nan_to_num().abs().max()) <= TOL
+    assert "numba" not in fast_surrogate(model(name, scaler, num_layers=2, hidden=8))._nets

@@ -16,13 +16,16 @@ The rewrites (measured causes: the review in issue 13)
   channels-last input: ``pad`` the robot axis, ``unfold`` it into ``(B, N, C_in, k)`` windows and multiply
   by the weight reshaped ``(C_in * k, C_out)``. Channels-last end to end, so the first fully connected
   layer takes the flattened ``(N, C)`` map with its weight columns permuted once at build time
-  (``c * N + n`` -> ``n * C + c``). Then trace + freeze.
+  (``c * N + n`` -> ``n * C + c``). Then trace + freeze. Variant ``shifted conv``: each conv as ONE matmul of the
+  unpadded input by the k taps side by side, the k column blocks then added at their robot offsets (no
+  window copy; measured 653 -> 557 us a forward at 100 scenes, slower at one).
 - ``lstm``: the cell unrolled over the ``n`` (short: R2's n = 2) past steps: per step ``addmm`` of the input
   projection, ``h @ W_hh`` added in place, gates in place; the first step starts from ``h = c = 0``, so its
   recurrent product and ``f * c`` (exact zeros) are skipped; gate columns are reordered ``i, f, o, g`` at
   build time so one ``sigmoid`` covers three gates (in place: at 100 scenes a gate array is ~2 MB, and a
   fresh one per op cost more than oneDNN's fused cell). Then trace + freeze. ``lstm_matrix`` is the same cell
   on the per-scene sequence of flattened 20-robot matrices (``(B, n, N*F)``), its head giving ``N*m*3``.
+  Variant ``numba`` (one-layer LSTMs): the cell and the head as one compiled loop nest (:class:`_LSTMCompiled`).
 - ``gcn``: the self-looped, symmetrically normalised adjacency ``D^-1/2 (A + I) D^-1/2`` is built ONCE per
   forward (PyG's ``DenseGCNConv`` rebuilds it per layer), each layer is ``baddbmm(bias, A_hat, z @ W)``.
 - ``gat``: per layer ONE matmul gives the projected features and both attention logits (the weight is
@@ -39,8 +42,9 @@ The rewrites (measured causes: the review in issue 13)
 Traced graphs are specialised to one input shape: a small cache keeps one per history shape and dtype (a
 closed loop uses one shape for all its steps); tracing costs some ms the first time a shape is seen, so a
 timed caller traces ahead with :meth:`FastSurrogate.prepare` (``fast_surrogate(m).prepare(1, 100)``). For each
-shape the traced graph is kept only if it is faster than the eager rewrite on it (:func:`_faster`: freezing
-splits every ``addmm`` into ``mm`` + ``add``, which costs more than the saved Python overhead on large batches).
+shape the fastest of the candidates (the rewrite and its variants, each eager and traced) is measured and kept
+(:func:`_fastest`; :attr:`FastSurrogate.paths` names it): freezing splits every ``addmm`` into ``mm`` + ``add``,
+which costs more than the saved Python overhead on large batches, and the variants win on some shapes only.
 
 Why hand-written (no maintained library does this for CPU inference of these shapes)
 -------------------------------------------------------------------------------------
@@ -65,6 +69,8 @@ import math
 import time
 import warnings
 
+import numba
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -117,8 +123,14 @@ class _MLPNet(nn.Module):
 
 
 class _CNNNet(nn.Module):
-    def __init__(self, model: CNNSurrogate):
+    """``shifted=False``: each conv as one matmul on the ``unfold`` windows (im2col); ``shifted=True``: as ONE
+    matmul of the unpadded input by the k kernel taps side by side, ``(C_in, k * C_out)``, then the k column
+    blocks added at their robot offsets (no window copy: at 100 scenes the windows' strided copy was 20 % of
+    the forward). The same products, summed in another order."""
+
+    def __init__(self, model: CNNSurrogate, shifted: bool = False):
         super().__init__()
+        self.shifted = bool(shifted)
         convs = [m for m in model.conv if isinstance(m, nn.Conv1d)]
         lins = [m for m in model.fc if isinstance(m, nn.Linear)]
         if len(convs) != 2 or len(lins) != 2:
@@ -137,8 +149,11 @@ class _CNNNet(nn.Module):
                 raise ValueError(f"unsupported Conv1d padding {conv.padding!r}")
             self.pads.append((left, right))
             c_out, c_in, _ = conv.weight.shape
-            # (C_out, C_in, k) -> (C_in * k, C_out), rows in unfold's (channel, kernel position) order
-            self.register_buffer(f"cw{i}", _t(conv.weight.reshape(c_out, c_in * k).t()))
+            if self.shifted:                                # (C_out, C_in, k) -> (C_in, k * C_out), tap-major columns
+                w = conv.weight.permute(1, 2, 0).reshape(c_in, k * c_out)
+            else:                                           # -> (C_in * k, C_out), unfold's (channel, tap) rows
+                w = conv.weight.reshape(c_out, c_in * k).t()
+            self.register_buffer(f"cw{i}", _t(w))
             bias = conv.bias if conv.bias is not None else torch.zeros(c_out, dtype=conv.weight.dtype)
             self.register_buffer(f"cb{i}", _t(bias))
         self.k = [c.kernel_size[0] for c in convs]
@@ -156,10 +171,28 @@ class _CNNNet(nn.Module):
         z = x.reshape(B, N, -1)                             # channels last: (B, N, C_in)
         for w, b, (left, right), k in ((self.cw0, self.cb0, self.pads[0], self.k[0]),
                                        (self.cw1, self.cb1, self.pads[1], self.k[1])):
-            cols = F.pad(z, (0, 0, left, right)).unfold(1, k, 1)     # (B, N, C_in, k) windows
-            z = torch.addmm(b, cols.reshape(B * N, -1), w).relu_().reshape(B, N, -1)
+            if self.shifted:
+                z = self._shifted_conv(z, w, b, k, left)
+            else:
+                cols = F.pad(z, (0, 0, left, right)).unfold(1, k, 1)     # (B, N, C_in, k) windows
+                z = torch.addmm(b, cols.reshape(B * N, -1), w).relu_().reshape(B, N, -1)
         z = torch.addmm(self.fb0, z.reshape(B, -1), self.fw0).relu_()
         return torch.addmm(self.fb1, z, self.fw1).reshape(B, N, self.m, 3)
+
+    @staticmethod
+    def _shifted_conv(z, w, b, k: int, left: int):
+        """relu(conv(z)) with zero padding: output robot i takes tap j of input robot i + j - left."""
+        B, N, c_in = z.shape
+        c_out = w.shape[1] // k
+        y = torch.mm(z.reshape(B * N, c_in), w).reshape(B, N, k * c_out)
+        out = y[..., left * c_out:(left + 1) * c_out] + b      # the centre tap covers every robot
+        for j in range(k):
+            d = j - left
+            if d < 0:
+                out[:, -d:] += y[:, :N + d, j * c_out:(j + 1) * c_out]
+            elif d > 0:
+                out[:, :N - d] += y[:, d:, j * c_out:(j + 1) * c_out]
+        return out.relu_()
 
 
 class _LSTMNet(nn.Module):
@@ -213,6 +246,78 @@ class _LSTMNet(nn.Module):
             if layer + 1 < self.layers:
                 seq = torch.stack(outs, 1)
         return torch.addmm(self.hb, h, self.hw).reshape(B, N, self.m, 3)
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"contract"})
+def _lstm_head(seq, wih, whh, b, hw, hb, out):
+    """One LSTM layer over ``S`` sequences ``seq (S, n, K)`` from ``h = c = 0``, then the linear head on the last
+    ``h``: ``out (S, O) = h_n @ hw + hb``. Weights as :class:`_LSTMNet` holds them (transposed, gates
+    ``i, f, o | g``, the two biases summed). Products accumulate over the input index (four rows of a weight
+    per pass over the gate vector); ``sigmoid(x) = 1 / (1 + e^-x)``, ``tanh(x) = 2 / (1 + e^-2x) - 1``: exact
+    to float rounding (absolute error ~1e-7), and NaN in, NaN out (no fast-math flags but FMA contraction)."""
+    S, n, K = seq.shape
+    H = whh.shape[0]
+    G, O = 4 * H, hw.shape[1]
+    g = np.empty((n, G), dtype=wih.dtype)
+    h = np.empty(H, dtype=wih.dtype)
+    c = np.empty(H, dtype=wih.dtype)
+    for s in range(S):
+        for t in range(n):                                  # the input projections of all steps: wih read once
+            g[t, :] = b
+        for i in range(K):
+            for t in range(n):
+                v = seq[s, t, i]
+                for j in range(G):
+                    g[t, j] += v * wih[i, j]
+        for t in range(n):
+            gt = g[t]
+            if t > 0:                                       # h = 0 at t = 0: no recurrent product
+                i = 0
+                while i + 4 <= H:
+                    a0, a1, a2, a3 = h[i], h[i + 1], h[i + 2], h[i + 3]
+                    for j in range(G):
+                        gt[j] += a0 * whh[i, j] + a1 * whh[i + 1, j] + a2 * whh[i + 2, j] + a3 * whh[i + 3, j]
+                    i += 4
+                while i < H:
+                    for j in range(G):
+                        gt[j] += h[i] * whh[i, j]
+                    i += 1
+            for j in range(3 * H):
+                gt[j] = 1.0 / (1.0 + np.exp(-gt[j]))
+            for j in range(3 * H, G):
+                gt[j] = 2.0 / (1.0 + np.exp(-2.0 * gt[j])) - 1.0
+            for j in range(H):
+                c[j] = gt[j] * gt[3 * H + j] if t == 0 else gt[H + j] * c[j] + gt[j] * gt[3 * H + j]
+                h[j] = gt[2 * H + j] * (2.0 / (1.0 + np.exp(-2.0 * c[j])) - 1.0)
+        for j in range(O):
+            out[s, j] = hb[j]
+        for i in range(H):
+            v = h[i]
+            for j in range(O):
+                out[s, j] += v * hw[i, j]
+
+
+class _LSTMCompiled:
+    """:class:`_LSTMNet`'s one-layer cell and head in ONE compiled call (numba, :func:`_lstm_head`), on its weights.
+
+    On one scene the traced LSTM is ~20 small torch ops whose dispatch costs more than their arithmetic, while
+    the matrix LSTM's products read 1.5 MB of weights per step (bandwidth-bound at ~50 GB/s here); one loop
+    nest reads each weight once per forward and has no per-op overhead (measured 57 against 75 us a forward).
+    A candidate for :func:`_fastest`, which keeps it only on shapes where it is the fastest."""
+
+    def __init__(self, net: _LSTMNet):
+        if net.layers != 1:
+            raise ValueError(f"the compiled LSTM has one layer, got {net.layers}")
+        self.per_scene, self.m = net.per_scene, net.m
+        self.w = tuple(t.numpy() for t in (net.wih0, net.whh0, net.b0, net.hw, net.hb))    # views, no copies
+
+    def __call__(self, x):                                  # x: (B, N, n, F)
+        B, N, n = x.shape[0], x.shape[1], x.shape[2]
+        seq = x.transpose(1, 2).reshape(B, n, -1) if self.per_scene else x.reshape(B * N, n, -1)
+        seq = np.ascontiguousarray(seq.numpy(), dtype=self.w[0].dtype)
+        out = np.empty((seq.shape[0], self.w[3].shape[1]), dtype=self.w[0].dtype)
+        _lstm_head(seq, *self.w, out)
+        return torch.from_numpy(out).reshape(B, N, self.m, 3)
 
 
 class _GraphHead(nn.Module):
@@ -312,9 +417,10 @@ class _Graph(nn.Module):
         return adj if self.dtype is None else adj.to(self.dtype)
 
 
-def _faster(traced: tuple, eager: tuple, x: torch.Tensor, rounds: int = 3, budget_s: float = 0.01) -> tuple:
-    """The faster of the traced and the eager ``(graph, net)`` on ``x``: the best single call of each, over
-    ``rounds`` alternating rounds of at least ``budget_s`` seconds (and 3 calls) per candidate, after a warm-up.
+def _fastest(candidates: dict, x: torch.Tensor, rounds: int = 3, budget_s: float = 0.01) -> str:
+    """The label of the fastest ``(graph, net)`` of ``candidates`` (label -> pair) on ``x``: the best single call of
+    each, over ``rounds`` alternating rounds of at least ``budget_s`` seconds (and 3 calls) per candidate, after a
+    warm-up; ties go to the first.
 
     Freezing decomposes ``addmm`` into ``mm`` + ``add`` (a fresh output per bias add): on one scene the traced
     graph still wins (no Python per op, about 1.3x), but on 100 scenes the eager rewrite measured up to 1.9x
@@ -323,19 +429,19 @@ def _faster(traced: tuple, eager: tuple, x: torch.Tensor, rounds: int = 3, budge
         graph, net = fns
         return net(x) if graph is None else net(x, graph(x))
 
-    best = [math.inf, math.inf]
+    best = dict.fromkeys(candidates, math.inf)
     with torch.inference_mode():
-        for fns in (traced, eager):
+        for fns in candidates.values():
             run(fns)
         for _ in range(rounds):
-            for k, fns in enumerate((traced, eager)):
+            for label, fns in candidates.items():
                 start, calls = time.perf_counter(), 0
                 while calls < 3 or time.perf_counter() - start < budget_s:
                     t0 = time.perf_counter()
                     run(fns)
-                    best[k] = min(best[k], time.perf_counter() - t0)
+                    best[label] = min(best[label], time.perf_counter() - t0)
                     calls += 1
-    return traced if best[0] <= best[1] else eager
+    return min(best, key=best.get)
 
 
 # -- the wrapper -------------------------------------------------------------------------------------------
@@ -351,6 +457,12 @@ class FastSurrogate(Surrogate):
             for name in ("in_lo", "in_span", "out_lo", "out_span"):  # the source's exact bounds
                 getattr(self, name).copy_(getattr(model, name))
             net = _NETS[kind](model).eval()
+            # label -> network: the rewrite (module docstring), and the variants measured against it per shape
+            nets = {"eager": net}
+            if kind == "cnn":
+                nets["eager, shifted conv"] = _CNNNet(model, shifted=True).eval()
+            elif kind in ("lstm", "lstm_matrix") and net.layers == 1:
+                nets["numba"] = _LSTMCompiled(net)
             graph = _Graph(model, model.dtype if kind == "gcn" else None).eval() if kind in ("gcn", "gat") else None
         self.kind = kind
         self.fixed_robots = model.fixed_robots
@@ -360,9 +472,10 @@ class FastSurrogate(Surrogate):
             self.radius, self.max_neighbours = model.radius, model.max_neighbours
         # plain attributes, not submodules: nothing of this is in state_dict() or follows .to()
         object.__setattr__(self, "_net", net)
+        object.__setattr__(self, "_nets", nets)
         object.__setattr__(self, "_graph", graph)
         object.__setattr__(self, "_plain", model)           # for non-finite GNN inputs (module docstring)
-        object.__setattr__(self, "_cache", {})              # (shape, dtype) -> traced (graph, net)
+        object.__setattr__(self, "_cache", {})              # (shape, dtype) -> (label, (graph, net))
         super().train(False)
 
     def __repr__(self):
@@ -378,40 +491,43 @@ class FastSurrogate(Surrogate):
                            "fast_surrogate(model.to(...))")
 
     def _compiled(self, history: torch.Tensor):
-        """``(graph, net)`` for this input shape (cached): the faster of traced + frozen and eager (:func:`_faster`;
-        which one is in :attr:`paths`), or eager with ``trace=False``."""
+        """``(graph, net)`` for this input shape (cached): the fastest of the candidates on it (:func:`_fastest`,
+        the label in :attr:`paths`): each network of ``_nets`` eager and, with ``trace=True``, its torch module
+        traced + frozen (label ``"traced..."``); numba and eager only with ``trace=False``."""
         key = (history.shape, history.dtype)
-        fns = self._cache.get(key)
-        if fns is not None:
-            return fns
-        if not self.trace:
-            fns = (self._graph, self._net)
-        else:
-            with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
-                warnings.simplefilter("ignore")             # TorchScript's deprecation / tracer notices
-                x = torch.rand(history.shape, dtype=history.dtype)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit[1]
+        candidates = {}
+        x = torch.rand(history.shape, dtype=history.dtype)
+        for label, net in self._nets.items():
+            if self.trace and isinstance(net, nn.Module):
+                with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
+                    warnings.simplefilter("ignore")         # TorchScript's deprecation / tracer notices
 
-                def frozen(module, *args):
-                    fn = torch.jit.freeze(torch.jit.trace(module, args, check_trace=False))
-                    for _ in range(3):                      # the profiling executor optimises after a few calls
-                        fn(*args)
-                    return fn
+                    def frozen(module, *args):
+                        fn = torch.jit.freeze(torch.jit.trace(module, args, check_trace=False))
+                        for _ in range(3):                  # the profiling executor optimises after a few calls
+                            fn(*args)
+                        return fn
 
-                if self.graph_based:                        # nearest-k (sort + scatter) does not trace: eager
-                    graph = frozen(self._graph, x) if self.max_neighbours is None else self._graph
-                    fns = (graph, frozen(self._net, x, graph(x)))
-                else:
-                    fns = (None, frozen(self._net, x))
-            fns = _faster(fns, (self._graph, self._net), x)
+                    if self.graph_based:                    # nearest-k (sort + scatter) does not trace: eager
+                        graph = frozen(self._graph, x) if self.max_neighbours is None else self._graph
+                        candidates[label.replace("eager", "traced")] = (graph, frozen(net, x, graph(x)))
+                    else:
+                        candidates[label.replace("eager", "traced")] = (None, frozen(net, x))
+            candidates[label] = (self._graph, net)
+        label = next(iter(candidates)) if len(candidates) == 1 else _fastest(candidates, x)
         if len(self._cache) >= _MAX_TRACED_SHAPES:
             self._cache.pop(next(iter(self._cache)))
-        self._cache[key] = fns
-        return fns
+        self._cache[key] = (label, candidates[label])
+        return candidates[label]
 
     @property
     def paths(self) -> dict[tuple, str]:
-        """``{history shape: "traced" or "eager"}`` of the shapes seen so far (the network each one runs)."""
-        return {tuple(shape): "eager" if fns[1] is self._net else "traced" for (shape, _), fns in self._cache.items()}
+        """``{history shape: label}`` of the shapes seen so far: the network each one runs (``"traced"``,
+        ``"eager"``, ``"traced, shifted conv"``, ``"numba"``, ...; :meth:`_compiled`)."""
+        return {tuple(shape): label for (shape, _), (label, _) in self._cache.items()}
 
     def prepare(self, *batch_sizes: int, n_robots: int | None = None) -> FastSurrogate:
         """Trace (and warm up) the network for histories of these scene counts now, so that no timed call
