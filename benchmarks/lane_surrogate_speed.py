@@ -2,7 +2,8 @@
 
 Loads the surrogates saved by ``r2/20_lane_surrogates`` (``<root>/data/r2/surrogates/<name>.pt``), builds their
 exact inference-only rewrites (:func:`reprolib.lane.fast_inference.fast_surrogate`, same weights: ``<name>_fast``;
-``fast_path`` in the record: whether the traced or the eager rewrite was the faster on that shape) and runs
+``fast_path`` in the record: the candidate measured fastest on that shape, e.g. "traced", "eager", "traced, shifted
+conv", "numba") and runs
 :func:`reprolib.experiments.r2_lane_surrogates.timing` on both: one 20-robot scenario of ``--steps`` steps of 32 ms
 (5625 = 180 s) in the simulator (control loop) and each surrogate's closed loop of the same length, alone and
 batched over ``--scenes`` scenes, one thread, best of ``--repeats`` for both sides. Plain and fast models
