@@ -8,6 +8,7 @@ benchmarks:
   repeats: 1
   a3c_episodes_per_worker: 2
   lane_steps: 200
+  lane_repeats: 1
 
 r1_20_cartpole_trajectories:
   n_train: 8

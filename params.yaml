@@ -13,6 +13,7 @@ benchmarks:
   repeats: 5
   a3c_episodes_per_worker: 20
   lane_steps: 5625          # steps of the lane_surrogate_speed scenario (180 s)
+  lane_repeats: 3           # its rounds (best of 3, in rounds: the VM drifts over minutes)
 
 r1_20_cartpole_trajectories:
   seed: 0

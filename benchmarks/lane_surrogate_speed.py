@@ -6,11 +6,11 @@ exact inference-only rewrites (:func:`reprolib.lane.fast_inference.fast_surrogat
 conv", "numba") and runs
 :func:`reprolib.experiments.r2_lane_surrogates.timing` on both: one 20-robot scenario of ``--steps`` steps of 32 ms
 (5625 = 180 s) in the simulator (control loop) and each surrogate's closed loop of the same length, alone and
-batched over ``--scenes`` scenes, one thread, best of ``--repeats`` for both sides. Plain and fast models
-alternate, after the one simulator run, so both see the same machine.
+batched over ``--scenes`` scenes, one thread, best of ``--repeats`` for both sides, in rounds (each round: the
+simulator, then every model; plain and fast models alternate) so that all see the same phases of the machine.
 
 Also measured in the same run (one thread): this machine's float32 matmul peak (a ``--peak-size`` square torch
-matmul, best of 3) and, per model, the batched bare forward passes (``--forward-steps`` of them on histories of
+matmul, best of 3, the best round's) and, per model, the batched bare forward passes (``--forward-steps`` of them on histories of
 a short simulator run), to give achieved GFLOP/s (2 x the multiply-adds of
 :func:`reprolib.lane.fast_inference.forward_macs`) and their share of the peak; and the arithmetic of the
 500x-per-scenario goal: the GFLOP/s (and share of peak) a model would need if ALL of the budget (simulator
@@ -145,10 +145,18 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
                                                               GNN_OVER_FIXED_MLP_GOAL, time_ratio=True)
     fast_worst = min(g["fraction"] for g in fast_goals.values())
 
-    # (b) batched: bare forward passes, achieved GFLOP/s against the single-thread matmul peak
-    peak = matmul_peak(peak_size)
+    # (b) batched: bare forward passes, achieved GFLOP/s against the single-thread matmul peak; in rounds (the
+    # peak, then every model once per round, best of ``repeats`` each) as the closed loops above
     hist = scene_histories(plain, seed, scenes, min(steps, history_steps))
     n_fwd = max(1, min(int(forward_steps), int(steps)))
+    peak, fwd_s = None, {}
+    with seeded_torch(seed, 1):
+        for _ in range(repeats):
+            p = matmul_peak(peak_size)
+            peak = p if peak is None or p["gflops"] > peak["gflops"] else peak
+            for n in names:
+                for key, model in ((n, plain[n]), (n + FAST, fast[n])):
+                    fwd_s[key] = min(fwd_s.get(key, math.inf), forward_seconds(model, hist[n], n_fwd, 1))
     single, batched, goal_500x, max_diff = {}, {}, {}, {}
     with seeded_torch(seed, 1):
         for n in names:
@@ -161,7 +169,7 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
             row = {"macs_per_scene_step": macs, "forward_steps": n_fwd}
             for v, key, model in (("plain", n, plain[n]), ("fast", n + FAST, fast[n])):
                 per_scene_step = float(t.loc[key, "batched_s"]) / (steps * scenes)
-                fwd = forward_seconds(model, x, n_fwd, repeats) / (n_fwd * scenes)
+                fwd = fwd_s[key] / (n_fwd * scenes)
                 row.update({
                     f"{v}_per_scene_step_us": 1e6 * per_scene_step, f"{v}_speedup": sim_step_s / per_scene_step,
                     f"{v}_closed_loop_gflops": 2 * macs / per_scene_step / 1e9,

@@ -879,7 +879,9 @@ def timing(models: Mapping[str, Surrogate], n_steps: int, n_scenes: int, seed: i
     """Wall seconds of the PyBullet simulator running a ``n_steps``-step scenario (``LaneScenario.from_seed(seed)``,
     the models' robot count; control loop only, world building excluded) against each surrogate's closed loop of
     ``n_steps`` steps from histories of that run: one scenario and ``n_scenes`` scenes at once. Best of ``repeats``
-    each, one torch thread. Rows: the simulator (``model`` "WeBots", our PyBullet stand-in), then the models in order.
+    each, one torch thread, in rounds: each round times the simulator and then every model once, so that a slow
+    phase of the machine (this VM's speed drifts up to 3x over minutes) does not fall on one model's repeats
+    only. Rows: the simulator (``model`` "WeBots", our PyBullet stand-in), then the models in order.
 
     Columns: ``single_s``, ``single_graph_s`` (GNN graph building, 0 for the others), ``batched_s`` (all scenes),
     ``batched_graph_s``, ``batched_source`` ("measured"; the simulator runs no batch, its ``batched_s`` is
@@ -899,32 +901,35 @@ def timing(models: Mapping[str, Surrogate], n_steps: int, n_scenes: int, seed: i
     if n_steps < n_past:
         raise ValueError(f"n_steps must be >= the largest n_past {n_past}, got {n_steps}")
     scenario = LaneScenario.from_seed(seed, n_robots=robots.pop())
-    sim_s, run = math.inf, None
-    for _ in range(repeats):
-        result = simulate(scenario, int(n_steps), progress=progress)
-        if result["wall_time"] < sim_s:
-            sim_s, run = result["wall_time"], result
+    run = simulate(scenario, int(n_steps), progress=progress)     # deterministic: every round's poses are these
+    sim_s = run["wall_time"]
     poses = run_poses(run)
     starts = np.linspace(n_past - 1, len(poses) - 1, n_scenes).round().astype(np.int64)
+    hists = {name: np.stack([poses[s - m.n_past + 1:s + 1].transpose(1, 0, 2) for s in starts])
+             for name, m in models.items()}
+    best = {name: {"single": {"seconds": math.inf}, "batched": {"seconds": math.inf}, "forward": math.inf}
+            for name in models}
+    with seeded_torch(seed, 1):
+        for r in tqdm(range(repeats), desc="timing rounds (simulator + surrogates)", disable=not progress):
+            if r > 0:
+                sim_s = min(sim_s, simulate(scenario, int(n_steps))["wall_time"])
+            for name, model in models.items():
+                hist, b = hists[name], best[name]
+                for scenes, key in ((hist[:1], "single"), (hist, "batched")):
+                    with np.errstate(all="ignore"), torch.inference_mode():
+                        _, t = time_closed_loop(model, scenes, int(n_steps))
+                    if t["seconds"] < b[key]["seconds"]:
+                        b[key] = t
+                b["forward"] = min(b["forward"], _forward_seconds(model, hist[:1], int(n_steps)))
     rows = [{"model": SIMULATOR_KEY, "surrogate": "simulator (PyBullet)", "steps": int(n_steps), "scenes": int(n_scenes),
              "single_s": sim_s, "single_graph_s": 0.0, "batched_s": sim_s * n_scenes, "batched_graph_s": 0.0,
              "batched_source": "computed: single_s x scenes (not run)", "single_forward_s": np.nan}]
-    with seeded_torch(seed, 1):
-        for name, model in tqdm(models.items(), desc="timing surrogates", disable=not progress):
-            hist = np.stack([poses[s - model.n_past + 1:s + 1].transpose(1, 0, 2) for s in starts])
-            best = {}
-            for scenes, key in ((hist[:1], "single"), (hist, "batched")):
-                for _ in range(repeats):
-                    with np.errstate(all="ignore"), torch.inference_mode():
-                        _, t = time_closed_loop(model, scenes, int(n_steps))
-                    if t["seconds"] < best.get(key, {"seconds": math.inf})["seconds"]:
-                        best[key] = t
-            forward_s = min(_forward_seconds(model, hist[:1], int(n_steps)) for _ in range(repeats))
-            rows.append({"model": MODEL_KEYS.get(name, name), "surrogate": name, "steps": int(n_steps),
-                         "scenes": int(n_scenes), "single_s": best["single"]["seconds"],
-                         "single_graph_s": best["single"]["graph_seconds"], "batched_s": best["batched"]["seconds"],
-                         "batched_graph_s": best["batched"]["graph_seconds"], "batched_source": "measured",
-                         "single_forward_s": forward_s})
+    for name, b in best.items():
+        rows.append({"model": MODEL_KEYS.get(name, name), "surrogate": name, "steps": int(n_steps),
+                     "scenes": int(n_scenes), "single_s": b["single"]["seconds"],
+                     "single_graph_s": b["single"]["graph_seconds"], "batched_s": b["batched"]["seconds"],
+                     "batched_graph_s": b["batched"]["graph_seconds"], "batched_source": "measured",
+                     "single_forward_s": b["forward"]})
     df = pd.DataFrame(rows)
     df["batched_per_scene_s"] = df["batched_s"] / df["scenes"]
     df["speedup_single"] = sim_s / df["single_s"]

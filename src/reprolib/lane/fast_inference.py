@@ -417,7 +417,7 @@ class _Graph(nn.Module):
         return adj if self.dtype is None else adj.to(self.dtype)
 
 
-def _fastest(candidates: dict, x: torch.Tensor, rounds: int = 3, budget_s: float = 0.01) -> str:
+def _fastest(candidates: dict, x: torch.Tensor, rounds: int = 5, budget_s: float = 0.02) -> str:
     """The label of the fastest ``(graph, net)`` of ``candidates`` (label -> pair) on ``x``: the best single call of
     each, over ``rounds`` alternating rounds of at least ``budget_s`` seconds (and 3 calls) per candidate, after a
     warm-up; ties go to the first.

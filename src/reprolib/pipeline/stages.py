@@ -320,7 +320,8 @@ STAGES: tuple[Stage, ...] = _PRIMARY + _R3_VARIANTS + (
             "benchmarks/cartpole_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}",
             "benchmarks/cmaes_population_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed} --depths 1",
             "benchmarks/a3c_workers.py --episodes-per-worker ${benchmarks.a3c_episodes_per_worker} --seed ${benchmarks.seed}",
-            "benchmarks/lane_surrogate_speed.py --steps ${benchmarks.lane_steps} --seed ${benchmarks.seed}",
+            "benchmarks/lane_surrogate_speed.py --steps ${benchmarks.lane_steps} --repeats ${benchmarks.lane_repeats} "
+            "--seed ${benchmarks.seed}",
             "benchmarks/reacher_batched_rollout.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}",
             # reads r2_30_rl_agents' n_envs, log_std_init, n_history, episode_length from params.yaml
             "benchmarks/lane_pose_speed.py --repeats ${benchmarks.repeats} --seed ${benchmarks.seed}",
