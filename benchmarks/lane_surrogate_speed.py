@@ -16,18 +16,21 @@ a short simulator run), to give achieved GFLOP/s (2 x the multiply-adds of
 500x-per-scenario goal: the GFLOP/s (and share of peak) a model would need if ALL of the budget (simulator
 step time / 500 per scene-step) went to its multiply-adds.
 
-Goals (issue 13 item 6, :data:`reprolib.experiments.r2_lane_surrogates.SPEED_GOALS`): MLP, CNN and both LSTMs (R2's
-20-robot matrix reading ``lstm_matrix`` and the per-robot extra row) >= 50x and GCN/GAT >= 20x faster than the
-simulator on one scenario; every surrogate >= 500x per scenario batched over 100; GNN rollout <= 3x the MLP's;
-GNN time per step <= 2x a FIXED MLP reference of 56 us per step (the MLP's time per step when the goal was set; it
-does not move if the MLP gets faster). The declared extensions (``residual_mlp``, ``knn_residual_mlp``) are timed
+Goals (issue 13 item 6, :func:`issue13_goals`, on the exact rewrites): MLP, CNN and both LSTMs (R2's 20-robot
+matrix reading ``lstm_matrix`` and the per-robot extra row) >= 50x and GCN/GAT >= 20x faster than the simulator on
+one scenario; GNN time per step <= 2x a FIXED MLP reference of 56 us per step (the MLP's time per step when the goal
+was set; it does not move if the MLP gets faster); batched forwards of MLP and CNN at >= 50 % of the matmul peak.
+Issue 5's rules (:data:`reprolib.experiments.r2_lane_surrogates.SPEED_GOALS`: the single-scenario ones, every
+surrogate >= 500x per scenario batched over 100, GNN rollout <= 3x the MLP's) are kept beside them. The declared extensions (``residual_mlp``, ``knn_residual_mlp``) are timed
 beside them as trained (no rewrite, no goal; record key ``extensions``).
 
-value    = the worst goal fraction of the PLAIN models: min over the goals of achieved / goal (goal / achieved for
-           the GNN-over-MLP time ratio), so >= 1 means every goal is met (``goals``); the fast models' goals, the
-           fixed-reference goal included, are in ``fast_goals`` / ``fast_worst_fraction``
+value    = the worst fraction of issue 13's goals (:func:`issue13_goals`, ``issue13_goals``) on the exact rewrites:
+           min over the goals of achieved / goal (goal / achieved for the GNN time ratio), so >= 1 means every
+           goal is met. The same rules of issue 5 (batched 500x, GNN <= 3x the measured MLP) are kept beside it:
+           ``goals`` / ``plain_worst_fraction`` on the plain models, ``fast_goals`` / ``fast_worst_fraction`` on the
+           rewrites
 baseline = 1.0
-goal     = 1.0 (every goal met); each goal's value, target and verdict are in ``goals``
+goal     = 1.0 (every goal of issue 13 met); each goal's value, target and verdict are in ``issue13_goals``
 
 Tiny check run (seconds, no timing value): ``--steps 20 --scenes 4 --forward-steps 5 --peak-size 256
 --out-root scratch`` (the JSON then goes to ``scratch/reports/benchmarks/``).
@@ -53,6 +56,9 @@ from reprolib.pipeline.benchmark import best_time, write_benchmark
 MLP_FIXED_REFERENCE_S = 56e-6
 GNN_OVER_FIXED_MLP_GOAL = 2.0
 BATCHED_GOAL = 500.0
+#: issue 13: batched forwards of these models reach this share of the single-thread matmul peak
+PEAK_SHARE_MODELS = ("mlp", "cnn")
+PEAK_SHARE_GOAL = 0.5
 GRAPH = ("gcn", "gat")
 FAST = "_fast"
 
@@ -103,6 +109,20 @@ def forward_seconds(model, x: torch.Tensor, n: int, repeats: int) -> float:
 def _goal(value: float, goal: float, time_ratio: bool) -> dict:
     fraction = goal / value if time_ratio else value / goal
     return {"value": value, "goal": goal, "fraction": fraction, "met": bool(fraction >= 1.0)}
+
+
+def issue13_goals(fast_goals: dict, batched: dict) -> dict:
+    """Issue 13 item 6's goals on the exact rewrites: one scenario MLP, CNN and both LSTMs >= 50x and GCN/GAT
+    >= 20x the simulator, GNN time per step <= 2x the fixed 56 us MLP reference, and batched forwards of MLP
+    and CNN at >= 50 % of the measured matmul peak. (Issue 5's batched 500x and GNN <= 3x the measured MLP are
+    not among them: issue 13 asks for the 500x arithmetic per model, ``goal_500x``, "rather than chase it".)"""
+    goals = {k: g for k, g in fast_goals.items()
+             if k.startswith("speedup_single_") or k.startswith("gnn_over_fixed_mlp_56us_")}
+    for n in PEAK_SHARE_MODELS:
+        if n in batched:
+            goals[f"batched_share_of_peak_{n}"] = _goal(batched[n]["fast_forward_share_of_peak"], PEAK_SHARE_GOAL,
+                                                        time_ratio=False)
+    return goals
 
 
 def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: str | None = None,
@@ -225,13 +245,20 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
             op = "<=" if key.startswith("gnn_over") else ">="
             print(f"  {label:>5} {key:>28}: {g['value']:9.2f} (goal {op} {g['goal']:g}) "
                   f"{'met' if g['met'] else 'NOT met'}")
+    issue_goals = issue13_goals(fast_goals, batched)
+    issue_worst = min(g["fraction"] for g in issue_goals.values())
+    for key, g in issue_goals.items():
+        op = "<=" if key.startswith("gnn_over") else ">="
+        print(f"  issue 13 {key:>30}: {g['value']:9.3f} (goal {op} {g['goal']:g}) {'met' if g['met'] else 'NOT met'}")
     for n, e in extensions.items():
         print(f"  extension {n}: {e['step_us']:.1f} us/step one scenario ({e['speedup_single']:.1f}x), batched "
               f"{e['speedup_batched']:.0f}x (no rewrite)")
     print("max |fast - plain|: " + ", ".join(f"{n} {d:.1e}" for n, d in max_diff.items()))
     path = write_benchmark(
-        "lane_surrogate_speed", "worst goal fraction (achieved / goal)", worst, 1.0, goal=1.0,
-        root=root if out_root is None else out_root,
+        "lane_surrogate_speed", "worst fraction of issue 13's goals, exact rewrites (achieved / goal)", issue_worst,
+        1.0, goal=1.0, root=root if out_root is None else out_root,
+        issue13_goals=issue_goals, issue13_all_goals_met=all(g["met"] for g in issue_goals.values()),
+        plain_worst_fraction=worst,
         all_goals_met=all(g["met"] for g in goals.values()), goals=goals, steps=steps, scenes=scenes,
         repeats=repeats, seed=seed, simulator_s=sim_s,
         seconds={r["surrogate"]: {"single_s": r["single_s"], "single_graph_s": r["single_graph_s"],
@@ -243,7 +270,8 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
         single=single, gnn_per_step=gnn_per_step, matmul_peak=peak, batched=batched, goal_500x=goal_500x,
         fast_max_abs_diff=max_diff, forward_steps=n_fwd, peak_size=peak_size, extensions=extensions,
     )
-    print(f"worst goal fraction {worst:.3f} (fast models {fast_worst:.3f}) -> {path}")
+    print(f"worst fraction of issue 13's goals (exact rewrites) {issue_worst:.3f}; issue 5's rules: plain {worst:.3f}, "
+          f"fast {fast_worst:.3f} -> {path}")
     return path
 
 

@@ -249,24 +249,27 @@ class _LSTMNet(nn.Module):
 
 
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})
-def _lstm_head(seq, wih, whh, b, hw, hb, out):
-    """One LSTM layer over ``S`` sequences ``seq (S, n, K)`` from ``h = c = 0``, then the linear head on the last
-    ``h``: ``out (S, O) = h_n @ hw + hb``. Weights as :class:`_LSTMNet` holds them (transposed, gates
-    ``i, f, o | g``, the two biases summed). Products accumulate over the input index (four rows of a weight
-    per pass over the gate vector); ``sigmoid(x) = 1 / (1 + e^-x)``, ``tanh(x) = 2 / (1 + e^-2x) - 1``: exact
-    to float rounding (absolute error ~1e-7), and NaN in, NaN out (no fast-math flags but FMA contraction)."""
-    S, n, K = seq.shape
+def _lstm_head(x, per_scene, wih, whh, b, hw, hb, out):  # pragma: no cover (compiled)
+    """One LSTM layer from ``h = c = 0``, then the linear head on the last ``h``, for every sequence of a history
+    ``x (B, N, n, F)``: per scene (``per_scene``: step t reads all robots, ``x[b, :, t, :]`` flattened) or per
+    robot (step t reads ``x[b, r, t, :]``); ``out (S, O) = h_n @ hw + hb``, S = B or B * N. Weights as
+    :class:`_LSTMNet` holds them (transposed, gates ``i, f, o | g``, the two biases summed). Products accumulate
+    over the input index (four rows of a weight per pass over the gate vector); ``sigmoid(x) = 1 / (1 + e^-x)``,
+    ``tanh(x) = 2 / (1 + e^-2x) - 1``: exact to float rounding (absolute error ~1e-7), and NaN in, NaN out (no
+    fast-math flags but FMA contraction)."""
+    B, N, n, F = x.shape
     H = whh.shape[0]
     G, O = 4 * H, hw.shape[1]
+    K = N * F if per_scene else F
     g = np.empty((n, G), dtype=wih.dtype)
     h = np.empty(H, dtype=wih.dtype)
     c = np.empty(H, dtype=wih.dtype)
-    for s in range(S):
-        for t in range(n):                                  # the input projections of all steps: wih read once
+    for s in range(B if per_scene else B * N):
+        for t in range(n):
             g[t, :] = b
-        for i in range(K):
+        for i in range(K):                                  # the input projections of all steps: wih read once
             for t in range(n):
-                v = seq[s, t, i]
+                v = x[s, i // F, t, i % F] if per_scene else x[s // N, s % N, t, i]
                 for j in range(G):
                     g[t, j] += v * wih[i, j]
         for t in range(n):
@@ -283,7 +286,8 @@ def _lstm_head(seq, wih, whh, b, hw, hb, out):
                         gt[j] += h[i] * whh[i, j]
                     i += 1
             for j in range(3 * H):
-                gt[j] = 1.0 / (1.0 + np.exp(-gt[j]))
+                if t > 0 or j < H or j >= 2 * H:            # c = 0 at t = 0: the forget gate is not needed
+                    gt[j] = 1.0 / (1.0 + np.exp(-gt[j]))
             for j in range(3 * H, G):
                 gt[j] = 2.0 / (1.0 + np.exp(-2.0 * gt[j])) - 1.0
             for j in range(H):
@@ -312,11 +316,10 @@ class _LSTMCompiled:
         self.w = tuple(t.numpy() for t in (net.wih0, net.whh0, net.b0, net.hw, net.hb))    # views, no copies
 
     def __call__(self, x):                                  # x: (B, N, n, F)
-        B, N, n = x.shape[0], x.shape[1], x.shape[2]
-        seq = x.transpose(1, 2).reshape(B, n, -1) if self.per_scene else x.reshape(B * N, n, -1)
-        seq = np.ascontiguousarray(seq.numpy(), dtype=self.w[0].dtype)
-        out = np.empty((seq.shape[0], self.w[3].shape[1]), dtype=self.w[0].dtype)
-        _lstm_head(seq, *self.w, out)
+        B, N = x.shape[0], x.shape[1]
+        xs = np.ascontiguousarray(x.numpy(), dtype=self.w[0].dtype)
+        out = np.empty((B if self.per_scene else B * N, self.w[3].shape[1]), dtype=self.w[0].dtype)
+        _lstm_head(xs, self.per_scene, *self.w, out)
         return torch.from_numpy(out).reshape(B, N, self.m, 3)
 
 
