@@ -116,3 +116,16 @@ def test_pid_dataset_roundtrip_and_schema(tmp_path):
     (tmp_path / "corrupt.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="corrupt.npz"):
         rt.load_dataset(tmp_path / "corrupt.npz")
+
+
+def test_dataset_filled_in_the_last_allowed_round_is_kept():
+    """The rounds stop once n trajectories are stable: a quota met in round max_rounds is a dataset, not an
+    error (it raised before: r1_60's nn5_d1 test set, 100 stable of 324 draws in its 10th round), and no
+    round at all names the shortfall."""
+    full, record = rt.generate_dataset("pid", -1, 4, seed=3, horizon=20, progress=False)
+    assert record["n_drawn"] == 4 and record["n_stable"] == 4          # seed 3: round 0 fills the quota
+    ds, again = rt.generate_dataset("pid", -1, 4, seed=3, horizon=20, max_rounds=1, progress=False)
+    np.testing.assert_array_equal(ds["states"], full["states"])
+    assert (again["n_drawn"], again["n_stable"]) == (4, 4)
+    with pytest.raises(RuntimeError, match="fewer than 4 stable trajectories after 0 rounds"):
+        rt.generate_dataset("pid", -1, 4, seed=3, horizon=20, max_rounds=0, progress=False)

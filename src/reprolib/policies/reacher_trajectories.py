@@ -282,7 +282,7 @@ def generate_dataset(policy: str, depth: int, n: int, seed: int, horizon: int = 
         T = horizon
         kept.append((theta[candidates][stable], starts[candidates][stable], obs[stable, :T + 1], q[stable, :T + 1],
                      actions[stable, :T], -rewards[stable, :T].sum(axis=1)))
-    else:
+    if sum(len(k[0]) for k in kept) < n:                    # checked after the loop: the last round may fill it
         raise RuntimeError(f"{policy} depth {depth}: fewer than {n} stable trajectories after {max_rounds} rounds "
                            f"({record['n_stable']} of {record['n_drawn']} draws stable)")
     arrays = [np.concatenate(parts)[:n] for parts in zip(*kept)]
