@@ -95,15 +95,16 @@ def scene_histories(models: dict, seed: int, n_scenes: int, n_steps: int) -> dic
     return out
 
 
-def forward_seconds(model, x: torch.Tensor, n: int, repeats: int) -> float:
-    """Best of ``repeats`` wall seconds of ``n`` bare forward passes on ``x`` (one thread; graphs included)."""
+def forward_seconds(model, x: torch.Tensor, n: int) -> float:
+    """Wall seconds of ``n`` bare forward passes on ``x`` (one thread; graphs included), after a warm-up call
+    (a fast model traces its shape there); the caller takes the best over its rounds."""
     with torch.inference_mode():
-        model(x)                                            # warm-up (a fast model traces its shape here)
+        model(x)
 
         def run():
             for _ in range(n):
                 model(x)
-        return best_time(run, repeats)
+        return best_time(run, 1)
 
 
 def _goal(value: float, goal: float, time_ratio: bool) -> dict:
@@ -176,7 +177,7 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
             peak = p if peak is None or p["gflops"] > peak["gflops"] else peak
             for n in names:
                 for key, model in ((n, plain[n]), (n + FAST, fast[n])):
-                    fwd_s[key] = min(fwd_s.get(key, math.inf), forward_seconds(model, hist[n], n_fwd, 1))
+                    fwd_s[key] = min(fwd_s.get(key, math.inf), forward_seconds(model, hist[n], n_fwd))
     single, batched, goal_500x, max_diff = {}, {}, {}, {}
     with seeded_torch(seed, 1):
         for n in names:
@@ -240,16 +241,13 @@ def main(root: str, steps: int, scenes: int, repeats: int, seed: int, out_root: 
               f"{b['plain_forward_gflops']:.1f} / fast {b['fast_forward_gflops']:.1f} GFLOP/s "
               f"({100 * b['fast_forward_share_of_peak']:.0f} % of peak); closed loop fast {b['fast_speedup']:.0f}x; "
               f"500x needs {g['needed_gflops']:.1f} GFLOP/s = {100 * g['needed_share_of_peak']:.0f} % of peak")
-    for label, gs in (("plain", goals), ("fast", fast_goals)):
-        for key, g in gs.items():
-            op = "<=" if key.startswith("gnn_over") else ">="
-            print(f"  {label:>5} {key:>28}: {g['value']:9.2f} (goal {op} {g['goal']:g}) "
-                  f"{'met' if g['met'] else 'NOT met'}")
     issue_goals = issue13_goals(fast_goals, batched)
     issue_worst = min(g["fraction"] for g in issue_goals.values())
-    for key, g in issue_goals.items():
-        op = "<=" if key.startswith("gnn_over") else ">="
-        print(f"  issue 13 {key:>30}: {g['value']:9.3f} (goal {op} {g['goal']:g}) {'met' if g['met'] else 'NOT met'}")
+    for label, gs in (("plain", goals), ("fast", fast_goals), ("issue 13", issue_goals)):
+        for key, g in gs.items():
+            op = "<=" if key.startswith("gnn_over") else ">="
+            print(f"  {label:>8} {key:>30}: {g['value']:9.3f} (goal {op} {g['goal']:g}) "
+                  f"{'met' if g['met'] else 'NOT met'}")
     for n, e in extensions.items():
         print(f"  extension {n}: {e['step_us']:.1f} us/step one scenario ({e['speedup_single']:.1f}x), batched "
               f"{e['speedup_batched']:.0f}x (no rewrite)")

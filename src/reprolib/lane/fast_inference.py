@@ -447,6 +447,17 @@ def _fastest(candidates: dict, x: torch.Tensor, rounds: int = 5, budget_s: float
     return min(best, key=best.get)
 
 
+def _frozen(module: nn.Module, *args):
+    """``module`` traced and frozen (TorchScript) on ``args``, warmed up: the profiling executor optimises the
+    graph after a few calls."""
+    with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")                     # TorchScript's deprecation / tracer notices
+        fn = torch.jit.freeze(torch.jit.trace(module, args, check_trace=False))
+        for _ in range(3):
+            fn(*args)
+    return fn
+
+
 # -- the wrapper -------------------------------------------------------------------------------------------
 class FastSurrogate(Surrogate):
     """Inference-only twin of a trained surrogate (module docstring); build it with :func:`fast_surrogate`."""
@@ -474,7 +485,6 @@ class FastSurrogate(Surrogate):
         if self.graph_based:
             self.radius, self.max_neighbours = model.radius, model.max_neighbours
         # plain attributes, not submodules: nothing of this is in state_dict() or follows .to()
-        object.__setattr__(self, "_net", net)
         object.__setattr__(self, "_nets", nets)
         object.__setattr__(self, "_graph", graph)
         object.__setattr__(self, "_plain", model)           # for non-finite GNN inputs (module docstring)
@@ -505,20 +515,11 @@ class FastSurrogate(Surrogate):
         x = torch.rand(history.shape, dtype=history.dtype)
         for label, net in self._nets.items():
             if self.trace and isinstance(net, nn.Module):
-                with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
-                    warnings.simplefilter("ignore")         # TorchScript's deprecation / tracer notices
-
-                    def frozen(module, *args):
-                        fn = torch.jit.freeze(torch.jit.trace(module, args, check_trace=False))
-                        for _ in range(3):                  # the profiling executor optimises after a few calls
-                            fn(*args)
-                        return fn
-
-                    if self.graph_based:                    # nearest-k (sort + scatter) does not trace: eager
-                        graph = frozen(self._graph, x) if self.max_neighbours is None else self._graph
-                        candidates[label.replace("eager", "traced")] = (graph, frozen(net, x, graph(x)))
-                    else:
-                        candidates[label.replace("eager", "traced")] = (None, frozen(net, x))
+                if self.graph_based:                        # nearest-k (sort + scatter) does not trace: eager
+                    graph = _frozen(self._graph, x) if self.max_neighbours is None else self._graph
+                    candidates[label.replace("eager", "traced")] = (graph, _frozen(net, x, graph(x)))
+                else:
+                    candidates[label.replace("eager", "traced")] = (None, _frozen(net, x))
             candidates[label] = (self._graph, net)
         label = next(iter(candidates)) if len(candidates) == 1 else _fastest(candidates, x)
         if len(self._cache) >= _MAX_TRACED_SHAPES:
