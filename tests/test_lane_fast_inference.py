@@ -39,6 +39,14 @@ def max_diff(a, b):
     return float((a - b).abs().max())
 
 
+def assert_same_nan_pattern(out, ref):
+    """The plain output has NaN, scene 0 (no bad input) none; the fast output has NaN exactly there and equals
+    the plain one elsewhere to TOL."""
+    assert ref.isnan().any() and not ref[0].isnan().any()
+    assert torch.equal(out.isnan(), ref.isnan())
+    assert float((out - ref).nan_to_num().abs().max()) <= TOL
+
+
 @pytest.mark.parametrize("trace", [True, False], ids=["traced", "eager"])
 @pytest.mark.parametrize("name", SURROGATES)
 def test_fast_equals_plain_single_and_batched(name, trace, scaler):
@@ -81,9 +89,7 @@ def test_non_finite_history_gives_the_plain_nan_pattern(name, scaler):
     with torch.no_grad():
         ref = plain(x)
     out = fast(x)
-    assert ref.isnan().any() and not ref[0].isnan().any()
-    assert torch.equal(out.isnan(), ref.isnan())
-    assert float((out - ref).nan_to_num().abs().max()) <= TOL
+    assert_same_nan_pattern(out, ref)
 
 
 def test_closed_loop_and_graph_timer(scaler):
@@ -233,7 +239,5 @@ def test_compiled_lstm_keeps_the_nan_pattern_and_one_layer(name, scaler):
     with torch.no_grad():
         ref = plain(x)
     out = compiled(x)
-    assert ref.isnan().any() and not ref[0].isnan().all()
-    assert torch.equal(out.isnan(), ref.isnan())
-    assert float((out - ref).nan_to_num().abs().max()) <= TOL
+    assert_same_nan_pattern(out, ref)
     assert "numba" not in fast_surrogate(model(name, scaler, num_layers=2, hidden=8))._nets
