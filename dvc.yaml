@@ -358,6 +358,8 @@ stages:
     - reports/tables/r1_table6_no_policy_reacher.md: {cache: false}
     - reports/tables/r1_reacher_distance_from_origin.csv: {cache: false}
     - reports/tables/r1_reacher_distance_from_origin.md: {cache: false}
+    - reports/tables/r1_reacher_error_by_block.csv: {cache: false}
+    - reports/tables/r1_reacher_error_by_block.md: {cache: false}
     - reports/figures/r1_fig12_model_comparison_reacher.png: {cache: false}
     - reports/figures/r1_fig13_depth_test_reacher.png: {cache: false}
     - reports/figures/r1_fig14_depth_train_reacher.png: {cache: false}

@@ -6,7 +6,8 @@ import pytest
 import scipy.stats
 
 from reprolib.analysis.prediction_metrics import (
-    bootstrap_ci, fit_minmax, per_step_mse, per_trajectory_errors, percentile_band, summarise, zeros_baseline,
+    bootstrap_ci, fit_minmax, per_dimension_errors, per_step_mse, per_trajectory_errors, percentile_band, summarise,
+    zeros_baseline,
 )
 
 # Training set whose min is 0 and max is 2 in every dimension: the [0, 1] scaler is x / 2.
@@ -88,6 +89,21 @@ def test_non_finite_predictions_are_infinitely_wrong():
     lo, hi = percentile_band(np.array([[1.0], [2.0], [np.inf]]), q=66)
     assert np.isfinite(lo[0]) and np.isposinf(hi[0])
     assert np.isposinf(percentile_band(np.full((3, 2), np.inf))[0]).all()
+
+
+def test_per_dimension_errors_split_eq21_and_mark_only_the_spoiled_dimension():
+    sc = fit_minmax(TRAIN)
+    per_dim = per_dimension_errors(PRED, TRUTH, sc)
+    assert per_dim.shape == (2, 3, 4)
+    np.testing.assert_allclose(per_dim[0, 2], [0.25, 0.25, 0.25, 0.25])   # trajectory 0, t = 3: (.5, .5, .5, .5)^2
+    np.testing.assert_allclose(per_dim[1, 2], [0, 0, 0, 1])
+    np.testing.assert_allclose(per_dim.sum(axis=-1), HAND_ERRORS)
+    pred = PRED.copy()
+    pred[0, 2, 1] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spoiled = per_dimension_errors(pred, TRUTH, sc)
+    assert np.isposinf(spoiled[0, 1, 1]) and np.isfinite(np.delete(spoiled[0, 1], 1)).all()
 
 
 def test_metric_input_errors():

@@ -5,7 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from reprolib.analysis.prediction_metrics import fit_minmax, per_step_mse, zeros_baseline
 from reprolib.envs.reacher import JOINT_LOWER, JOINT_UPPER
+from reprolib.experiments.r1_cartpole_models import evaluation
 from reprolib.experiments import r1_reacher_models as models
 from reprolib.experiments import r1_reacher_trajectories as trajectories
 from reprolib.pipeline import ParameterError, validate_params
@@ -60,3 +62,72 @@ def test_closed_loop_policy_needs_an_nn_class():
     nn = {"policy": "nn", "depth": 0, "theta": np.full((2, 116), 0.1)}
     actions = models.nn_closed_loop_policy(nn)(np.ones((2, 21)))
     assert actions.shape == (2, 5) and np.all(actions == actions[:, :1]) and np.abs(actions).max() <= 1
+
+
+def _synthetic_study(n=4, T=12, n_seeds=2, seed=0):
+    """A study dict as run_study returns it, from random states and predictions (no training): every curve
+    Tables 4-6 read, per seed, plus the predictions and truths behind each curve."""
+    rng = np.random.default_rng(seed)
+    names = trajectories.PRIMARY_CLASSES
+    data = {name: {split: {"states": rng.normal(size=(n, T + 1, 21)) * rng.uniform(0.1, 5, 21)}
+                   for split in ("train", "test")} for name in names}
+    scalers = {name: fit_minmax(data[name]["train"]["states"]) for name in names}
+    keys = [("trajectory", name, split) for name in names for split in ("train", "test")]
+    keys += [("trajectory_zero_theta", name, "test") for name in names]
+    keys += [(m, models.NN_TABLE4, split) for m in ("one_step_open_loop", "one_step_closed_loop") for split in ("train", "test")]
+    curves, raw = {}, {}
+    for key in keys:
+        truth = data[key[1]][key[2]]["states"]
+        preds = [truth + rng.normal(size=truth.shape) for _ in range(n_seeds)]
+        raw[key] = preds
+        curves[key] = [evaluation(p, truth, scalers[key[1]]) for p in preds]
+    baselines = {(name, split): zeros_baseline(data[name][split]["states"], scalers[name])
+                 for name in names for split in ("train", "test")}
+    study = {"curves": curves, "baselines": baselines, "scalers": scalers, "data": data,
+             "seeds": list(range(n_seeds)), "names": names}
+    return study, raw
+
+
+def test_error_blocks_partition_the_state_and_sum_to_eq21():
+    dims = sorted(d for block in models.STATE_BLOCKS.values() for d in block)
+    assert dims == list(range(21))
+    assert models.STATE_BLOCKS[models.FOREARM_ROLL_BLOCK] == (4, 9, 17)   # cos q4, sin q4, q_dot4
+    study, raw = _synthetic_study()
+    table = models.error_by_block(study)
+    assert len(table) == len(models.BLOCK_ROWS)
+    np.testing.assert_allclose(table[list(models.STATE_BLOCKS)].sum(axis=1), table["mse"], rtol=1e-12)
+    # the forearm block by hand for one row: eq. 21 over the three components, summed over t, mean over seeds
+    key = ("trajectory", "pid", "test")
+    truth, scaler = study["data"]["pid"]["test"]["states"], study["scalers"]["pid"]
+    span = scaler.span
+    hand = np.mean([(((p - truth)[:, 1:, [4, 9, 17]] / span[[4, 9, 17]]) ** 2).sum(-1).mean(0).sum() for p in raw[key]])
+    row = table[(table.dataset == "pid") & (table.split == "test")].iloc[0]
+    assert row[models.FOREARM_ROLL_BLOCK] == pytest.approx(hand, rel=1e-12)
+    assert row["forearm_roll_share"] == pytest.approx(100 * hand / row["mse"], rel=1e-12)
+
+
+def test_without_forearm_roll_rescores_the_same_predictions_on_18_components():
+    study, raw = _synthetic_study()
+    variant = models.without_dims(study, models.FOREARM_ROLL)
+    keep = [d for d in range(21) if d not in models.FOREARM_ROLL]
+    key = ("trajectory", "nn_d3", "train")
+    truth = study["data"]["nn_d3"]["train"]["states"]
+    sub_scaler = fit_minmax(truth[..., keep])           # an independent eq. 21 on the sliced arrays
+    for run, pred in zip(variant["curves"][key], raw[key]):
+        np.testing.assert_allclose(run["mse_t"], per_step_mse(pred[..., keep], truth[..., keep], sub_scaler), rtol=1e-12)
+    np.testing.assert_allclose(variant["baselines"][("nn_d3", "train")],
+                               zeros_baseline(truth[..., keep], sub_scaler), rtol=1e-12)
+    assert all(run["mse_t"].sum() < full["mse_t"].sum()
+               for run, full in zip(variant["curves"][key], study["curves"][key]))
+
+
+def test_variant_metrics_name_every_metric_and_dropping_nothing_changes_nothing():
+    study, _ = _synthetic_study()
+    params = models.ReacherModelsParams(n_seeds=2, n_boot=50)
+    primary = models.metrics(study, models.tables(study, params))
+    variant = models.variant_metrics(study, params)
+    assert set(variant) == {f"{models.WITHOUT_FOREARM_ROLL}__{k}" for k in primary}
+    assert variant[f"{models.WITHOUT_FOREARM_ROLL}__mse_test_traj_pid_reacher"] < primary["mse_test_traj_pid_reacher"]
+    unchanged = models.without_dims(study, ())
+    again = models.metrics(unchanged, models.tables(unchanged, params))
+    assert again == pytest.approx(primary, rel=1e-12)

@@ -44,12 +44,18 @@ def _check_pair(pred, truth, scaler) -> tuple[np.ndarray, np.ndarray]:
     return pred, truth
 
 
-def per_trajectory_errors(pred, truth, scaler: MinMaxScaler) -> np.ndarray:
-    """``||scaler(truth_t) - scaler(pred_t)||^2`` for each trajectory and t = 1..T: ``(n, T)``."""
+def per_dimension_errors(pred, truth, scaler: MinMaxScaler) -> np.ndarray:
+    """``(scaler(truth_t) - scaler(pred_t))^2`` per trajectory, t = 1..T and state dimension: ``(n, T, S)``
+    (a non-finite prediction gives +inf in the dimensions it spoils)."""
     pred, truth = _check_pair(pred, truth, scaler)
     with np.errstate(all="ignore"):
-        err = np.sum((scaler.transform(truth[:, 1:]) - scaler.transform(pred[:, 1:])) ** 2, axis=-1)
+        err = (scaler.transform(truth[:, 1:]) - scaler.transform(pred[:, 1:])) ** 2
     return np.where(np.isfinite(err), err, np.inf)
+
+
+def per_trajectory_errors(pred, truth, scaler: MinMaxScaler) -> np.ndarray:
+    """``||scaler(truth_t) - scaler(pred_t)||^2`` for each trajectory and t = 1..T: ``(n, T)``."""
+    return per_dimension_errors(pred, truth, scaler).sum(axis=-1)
 
 
 def per_step_mse(pred, truth, scaler: MinMaxScaler) -> np.ndarray:

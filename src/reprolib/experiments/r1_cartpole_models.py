@@ -22,7 +22,7 @@ from typing import Annotated
 from pydantic import Field, NonNegativeInt, PositiveInt
 
 from ..analysis.prediction_metrics import (
-    bootstrap_ci, fit_minmax, per_step_mse, per_trajectory_errors, percentile_band, zeros_baseline,
+    bootstrap_ci, fit_minmax, per_dimension_errors, per_step_mse, per_trajectory_errors, percentile_band, zeros_baseline,
 )
 from ..envs.cartpole import CartPoleParams
 from ..models.one_step import OneStepConfig, rollout_closed_loop, rollout_open_loop, train_one_step
@@ -52,10 +52,12 @@ def n_params_of(name: str) -> int:
 
 
 def evaluation(pred, truth, scaler) -> dict:
-    """Per-step MSE ``(T,)``, the per-trajectory errors ``(n, T)`` and their 66 % band of the trajectories."""
-    errors = per_trajectory_errors(pred, truth, scaler)
+    """Per-step MSE ``(T,)``, its share per state dimension ``mse_td (T, S)`` (summing to ``mse_t``), the
+    per-trajectory errors ``(n, T)`` and their 66 % band of the trajectories."""
+    per_dim = per_dimension_errors(pred, truth, scaler)
+    errors = per_dim.sum(axis=-1)
     low, high = percentile_band(errors)
-    return {"mse_t": errors.mean(axis=0), "errors": errors, "band": (low, high)}
+    return {"mse_t": errors.mean(axis=0), "mse_td": per_dim.mean(axis=0), "errors": errors, "band": (low, high)}
 
 
 def run_study(params: CartpoleModelsParams, root: Path | str) -> dict:

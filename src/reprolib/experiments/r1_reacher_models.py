@@ -16,6 +16,15 @@ the raw zero state, at every step) as saying that the PID trajectories "end furt
 environment origin"; measured here per class by that baseline at the last step (the squared distance of
 the final states from the origin in the normalised units of eq. 21, mean over the test trajectories) and
 summed over the steps.
+
+Where the forearm's error comes from, measured (declared diagnostic, not R1's protocol): the one-output NN
+policies drive the forearm roll with the same saturated torque as the other joints, and its only brake is
+damping 0.1 N m s/rad, so it keeps spinning (up to 20 / 0.1 = 200 rad/s; r1/60 keeps such trajectories,
+its stability rule reads the four joints that move the tip). At 100 rad/s the angle advances about 4 rad per
+0.04 s step, so cos q4 and sin q4 cannot be predicted from s_0 and t. :func:`error_by_block` splits eq. 21
+into the state's blocks (``STATE_BLOCKS``), and variant ``without_forearm_roll`` recomputes every metric with
+eq. 21 over the 18 components left once the forearm roll's cos q4, sin q4 and q_dot4 are dropped (same
+models, same predictions; ``<variant>__<metric>`` in the metrics, read by the claims' explanations).
 """
 from __future__ import annotations
 
@@ -34,6 +43,17 @@ from .r1_reacher_trajectories import EXTRA_CLASSES, PRIMARY_CLASSES, DATA_DIR, c
 
 NN_TABLE4 = "nn_d1"       # Table 4's "trajectory-based with NN control": 146 parameters
 DEPTHS = (0, 1, 3, 5)
+#: R1's 21-dim state [cos q (5), sin q (5), goal (3), q_dot (5), goal - tip (3)] by block; joint 4 is the forearm roll
+FOREARM_ROLL = (4, 9, 17)
+FOREARM_ROLL_BLOCK = "forearm roll (cos q4, sin q4, q_dot4)"
+STATE_BLOCKS = {"cos q (joints 0-3)": (0, 1, 2, 3), "sin q (joints 0-3)": (5, 6, 7, 8),
+                FOREARM_ROLL_BLOCK: FOREARM_ROLL, "goal": (10, 11, 12),
+                "q_dot (joints 0-3)": (13, 14, 15, 16), "goal - tip": (18, 19, 20)}
+WITHOUT_FOREARM_ROLL = "without_forearm_roll"
+#: the (model, class, split) curves of the block table: Table 4's rows and Table 5's
+BLOCK_ROWS = (("one_step_open_loop", NN_TABLE4, "test"), ("one_step_closed_loop", NN_TABLE4, "test"),
+              ("trajectory", "pid", "test"), ("trajectory", "pid", "train"),
+              *(("trajectory", f"nn_d{d}", split) for split in ("test", "train") for d in DEPTHS))
 
 
 @notebook_params
@@ -117,6 +137,48 @@ def tables(study: dict, params: ReacherModelsParams) -> dict[str, pd.DataFrame]:
     ])
     return {"r1_table4_model_comparison_reacher": pd.DataFrame(t4), "r1_table5_depth_reacher": t5,
             "r1_table6_no_policy_reacher": t6, "r1_reacher_distance_from_origin": origin}
+
+
+def _block_label(key: tuple) -> str:
+    model, name, _ = key
+    return {"one_step_open_loop": "one-step, open loop", "one_step_closed_loop": "one-step, closed loop"}.get(
+        model, f"trajectory-based, {_label(name)}")
+
+
+def error_by_block(study: dict) -> pd.DataFrame:
+    """Eq. 21 summed over the 250 steps split into the state's blocks (:data:`STATE_BLOCKS`; the blocks sum
+    to ``mse``), mean over the model seeds, for Table 4's and Table 5's rows; ``forearm_roll_share`` in %."""
+    rows = []
+    for key in BLOCK_ROWS:
+        if key not in study["curves"]:
+            continue
+        per_dim = np.mean([run["mse_td"].sum(axis=0) for run in study["curves"][key]], axis=0)   # (21,)
+        blocks = {block: float(per_dim[list(dims)].sum()) for block, dims in STATE_BLOCKS.items()}
+        total = float(per_dim.sum())
+        share = 100.0 * blocks[FOREARM_ROLL_BLOCK] / total
+        rows.append({"model": _block_label(key), "dataset": key[1], "split": key[2], "mse": total, **blocks,
+                     "forearm_roll_share": share if np.isfinite(share) else np.nan})
+    return pd.DataFrame(rows)
+
+
+def without_dims(study: dict, dropped) -> dict:
+    """``study`` with eq. 21 over the state components left once ``dropped`` are removed: every curve's
+    ``mse_t`` from its ``mse_td`` and the all-zeros baselines refitted on the kept components (min-max is per
+    component, so their normalisation is unchanged)."""
+    keep = [d for d in range(next(iter(study["curves"].values()))[0]["mse_td"].shape[-1]) if d not in set(dropped)]
+    curves = {key: [{"mse_t": run["mse_td"][:, keep].sum(axis=-1), "mse_td": run["mse_td"][:, keep]} for run in runs]
+              for key, runs in study["curves"].items()}
+    baselines = {(name, split): zeros_baseline(study["data"][name][split]["states"][..., keep],
+                                               fit_minmax(study["data"][name]["train"]["states"][..., keep]))
+                 for name, split in study["baselines"]}
+    return {**study, "curves": curves, "baselines": baselines}
+
+
+def variant_metrics(study: dict, params: ReacherModelsParams) -> dict:
+    """Every metric of :func:`metrics` under variant ``without_forearm_roll`` (module docstring), as
+    ``without_forearm_roll__<name>``."""
+    variant = without_dims(study, FOREARM_ROLL)
+    return {f"{WITHOUT_FOREARM_ROLL}__{k}": v for k, v in metrics(variant, tables(variant, params)).items()}
 
 
 def metrics(study: dict, tabs: dict) -> dict:

@@ -55,10 +55,12 @@ REGISTRY_COLUMNS = ["id", "report", "section", "claim", "metric", "paper_value",
 #: suffix of a declared-variant stage -> (claims.csv column, label); the rules are the same, the data the variant's
 DECLARED_VARIANTS = {"_lr1e4": ("verdict_actor_lr_1e-4", "actor lr 1e-4 (declared variant)")}
 #: results stage -> the stage whose metrics hold its ``<variant>__<metric>`` readings: the R1 protocol ablation for
-#: the cartpole data and models (r1/50 measures what it changes; names it lacks leave a claim unexplained), and
-#: r1/10 itself for the time constant's two definitions (R1 states none).
+#: the cartpole data and models (r1/50 measures what it changes; names it lacks leave a claim unexplained),
+#: r1/10 itself for the time constant's two definitions (R1 states none), and r1/65 itself for the reacher's
+#: eq. 21 without the spinning forearm roll (a rescoring of the same predictions).
 ABLATIONS = {"r1_30_cartpole_models": "r1_50_cartpole_ablation", "r1_20_cartpole_trajectories": "r1_50_cartpole_ablation",
-             "r1_40_cartpole_more_data": "r1_50_cartpole_ablation", "r1_10_cartpole_lqr": "r1_10_cartpole_lqr"}
+             "r1_40_cartpole_more_data": "r1_50_cartpole_ablation", "r1_10_cartpole_lqr": "r1_10_cartpole_lqr",
+             "r1_65_reacher_models": "r1_65_reacher_models"}
 ABLATION_BASELINE = "today"   # the variant of an ablation that reruns today's protocol (never an explanation)
 _FUNCTIONS = {"abs": abs, "min": min, "max": max, "log10": math.log10, "isfinite": math.isfinite}
 
