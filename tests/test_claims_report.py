@@ -220,6 +220,13 @@ def test_explanations_name_the_variants_that_close_a_gap(tmp_path, monkeypatch):
     (tmp_path / "abl.json").write_text(json.dumps({"today__mse": 5.0, "gains__mse": 5.0, "pairs__mse": float("nan")}))
     out = C.add_explanations(evaluate_claims(reg, tmp_path), tmp_path).set_index("id")
     assert out.loc["B", "explanation"] == "unexplained: no variant of abl changes mse"
+    # a paper value that is not one number ("23.7 vs 11.8", "1/2/3") gives no "closest" factor
+    (tmp_path / "abl.json").write_text(json.dumps({"today__mse": 5.0, "gains__mse": 0.5}))
+    for text in ("0.05 vs 0.1", "0.05/0.1/0.2"):
+        reg = registry([dict(id="B", metric="mse", results="stage", rule="mse < 0.1", paper_value=text)])
+        out = C.add_explanations(evaluate_claims(reg, tmp_path), tmp_path).set_index("id")
+        assert out.loc["B", "explanation"] == "unexplained: no variant of abl closes the gap"
+    assert C.as_number("0.0125") == 0.0125 and C.as_number("nan") is None and C.as_number("23.7 vs 11.8") is None
 
 
 def test_report_shows_the_scale_out_projection_once_the_benchmark_has_run(tmp_path):

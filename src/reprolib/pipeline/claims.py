@@ -152,11 +152,14 @@ def evaluate_claims(registry: pd.DataFrame, metrics_dir: Path | str, variant_sta
                 "rule", "partly_rule", "results", "kind_reason", "contradiction", "evidence", "issue", "rule_change"]]
 
 
-def _paper_number(text) -> float | None:
+def as_number(text) -> float | None:
+    """``text`` as a finite number, else None: a paper value such as "23.7 vs 11.8" or "10.6/11.8/14.9/13.3"
+    is not one number, so no factor is computed against it."""
     try:
-        return float(str(text).split("/")[0].split()[0])
-    except (ValueError, IndexError):
+        value = float(text)
+    except (TypeError, ValueError):
         return None
+    return value if math.isfinite(value) else None
 
 
 def explain(row, metrics_dir: Path | str) -> str:
@@ -180,7 +183,7 @@ def explain(row, metrics_dir: Path | str) -> str:
             continue                      # this variant lacks a metric the rule reads: it cannot decide
         if holds:
             closing.append(variant)
-        paper, ours = _paper_number(row["paper_value"]), names.get(row["metric"])
+        paper, ours = as_number(row["paper_value"]), names.get(row["metric"])
         if not isinstance(ours, (int, float)) or not math.isfinite(ours) or ours == primary:
             continue                      # not measured (NaN: e.g. an unbuildable dataset) or carried over unchanged
         changed = True

@@ -15,13 +15,14 @@ claims.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import pandas as pd
 
 from .artifacts import BENCHMARKS, FIGURES, METRICS, TABLES, atomic_path, write_json, write_text
-from .claims import ABLATIONS, DECLARED_VARIANTS, KINDS, VERDICTS, add_explanations, evaluate_claims, load_registry, verdict
+from .claims import (
+    ABLATIONS, DECLARED_VARIANTS, KINDS, VERDICTS, add_explanations, as_number, evaluate_claims, load_registry, verdict,
+)
 from .paper_values import PAPER_VALUES, paper_beside_ours, published_layout
 from .stages import STAGES
 
@@ -87,14 +88,6 @@ def _md(df: pd.DataFrame) -> str:
     return df.to_markdown(index=False, disable_numparse=True) if len(df) else "_(none)_"
 
 
-def _number(text) -> float | None:
-    try:
-        value = float(text)
-    except (TypeError, ValueError):
-        return None
-    return value if math.isfinite(value) else None
-
-
 def stage_costs(root: Path | str = ".") -> pd.DataFrame:
     """One row per stage of the stage table: its last run's wall time (min) and whether it is timed."""
     rows = []
@@ -158,7 +151,7 @@ def discrepancies(claims: pd.DataFrame, n: int = 5) -> pd.DataFrame:
     (both numeric), with the claim's explanation or "unexplained"."""
     rows = []
     for _, c in claims[(claims.kind == "finding") & claims.verdict.isin(["partly", "not reproduced"])].iterrows():
-        paper, ours = _number(c.paper_value), _number(c.our_value)
+        paper, ours = as_number(c.paper_value), as_number(c.our_value)
         if paper and ours and paper * ours > 0:
             rows.append({"claim": _link(c), "paper": c.paper_value, "ours": _short(ours),
                          "factor": abs(ours / paper) if abs(ours) >= abs(paper) else abs(paper / ours),
