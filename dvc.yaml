@@ -360,6 +360,8 @@ stages:
     - reports/tables/r1_reacher_distance_from_origin.md: {cache: false}
     - reports/tables/r1_reacher_error_by_block.csv: {cache: false}
     - reports/tables/r1_reacher_error_by_block.md: {cache: false}
+    - reports/tables/r1_reacher_variants.csv: {cache: false}
+    - reports/tables/r1_reacher_variants.md: {cache: false}
     - reports/figures/r1_fig12_model_comparison_reacher.png: {cache: false}
     - reports/figures/r1_fig13_depth_test_reacher.png: {cache: false}
     - reports/figures/r1_fig14_depth_train_reacher.png: {cache: false}

@@ -83,8 +83,16 @@ def _synthetic_study(n=4, T=12, n_seeds=2, seed=0):
         curves[key] = [evaluation(p, truth, scalers[key[1]]) for p in preds]
     baselines = {(name, split): zeros_baseline(data[name][split]["states"], scalers[name])
                  for name in names for split in ("train", "test")}
+    dims = list(models.LINEAGE_DIMS)
+    lineage_scaler = fit_minmax(data[models.NN_TABLE4]["train"]["states"][..., dims])
+    lineage = {}
+    for split in ("train", "test"):
+        truth = data[models.NN_TABLE4][split]["states"][..., dims]
+        key = ("one_step_open_loop", models.NN_TABLE4, split)
+        raw[("lineage",) + key] = [truth + 3 * rng.normal(size=truth.shape) for _ in range(n_seeds)]
+        lineage[key] = [evaluation(p, truth, lineage_scaler) for p in raw[("lineage",) + key]]
     study = {"curves": curves, "baselines": baselines, "scalers": scalers, "data": data,
-             "seeds": list(range(n_seeds)), "names": names}
+             "seeds": list(range(n_seeds)), "names": names, "lineage_curves": lineage}
     return study, raw
 
 
@@ -126,8 +134,51 @@ def test_variant_metrics_name_every_metric_and_dropping_nothing_changes_nothing(
     params = models.ReacherModelsParams(n_seeds=2, n_boot=50)
     primary = models.metrics(study, models.tables(study, params))
     variant = models.variant_metrics(study, params)
-    assert set(variant) == {f"{models.WITHOUT_FOREARM_ROLL}__{k}" for k in primary}
+    assert set(variant) == {f"{v}__{k}" for v in (models.WITHOUT_FOREARM_ROLL, models.LINEAGE_STATE) for k in primary}
     assert variant[f"{models.WITHOUT_FOREARM_ROLL}__mse_test_traj_pid_reacher"] < primary["mse_test_traj_pid_reacher"]
     unchanged = models.without_dims(study, ())
     again = models.metrics(unchanged, models.tables(unchanged, params))
     assert again == pytest.approx(primary, rel=1e-12)
+
+
+def test_lineage_state_scores_15_components_with_the_one_step_model_trained_on_them():
+    assert models.LINEAGE_DIMS == tuple(range(10)) + tuple(range(13, 18))     # cos q, sin q, q_dot
+    ds = {"states": np.arange(2 * 3 * 21.0).reshape(2, 3, 21), "initial_states": np.arange(42.0).reshape(2, 21), "theta": 1}
+    cut = models.state_components(ds, models.LINEAGE_DIMS)
+    assert cut["states"].shape == (2, 3, 15) and cut["initial_states"].shape == (2, 15) and cut["theta"] == 1
+    np.testing.assert_array_equal(cut["states"][..., 10:], ds["states"][..., 13:18])
+    study, raw = _synthetic_study()
+    variant = models.lineage_state_study(study)
+    key = ("one_step_open_loop", models.NN_TABLE4, "test")
+    assert variant["curves"][key] is study["lineage_curves"][key]
+    dims = list(models.LINEAGE_DIMS)
+    pid = study["data"]["pid"]
+    for run, pred in zip(variant["curves"][("trajectory", "pid", "test")], raw[("trajectory", "pid", "test")]):
+        np.testing.assert_allclose(run["mse_t"], per_step_mse(pred[..., dims], pid["test"]["states"][..., dims],
+                                                              fit_minmax(pid["train"]["states"][..., dims])), rtol=1e-12)
+
+
+def test_variant_table_has_one_row_per_reading_and_the_first_is_the_protocol():
+    study, _ = _synthetic_study()
+    params = models.ReacherModelsParams(n_seeds=2, n_boot=50)
+    primary = models.metrics(study, models.tables(study, params))
+    table = models.variant_table({**primary, **models.variant_metrics(study, params)})
+    assert len(table) == 3 and table.columns[0] == "reading"
+    first = table.iloc[0]
+    for name, column in models.VARIANT_COLUMNS.items():
+        assert first[column] == primary[name]
+    with pytest.raises(KeyError):
+        models.variant_table(primary)          # a missing variant metric is an error, not a blank
+
+
+def test_one_step_study_without_a_policy_rolls_open_loop_only():
+    from reprolib.experiments.r1_cartpole_models import one_step_study
+
+    rng = np.random.default_rng(0)
+    data = {"nn_d1": {split: {"states": rng.normal(size=(3, 6, 15)), "actions": rng.uniform(-1, 1, size=(3, 5, 5))}
+                      for split in ("train", "test")}}
+    for ds in data["nn_d1"].values():
+        ds["initial_states"] = ds["states"][:, 0]
+    curves = one_step_study(data, {"nn_d1": fit_minmax(data["nn_d1"]["train"]["states"])}, "nn_d1", [0], 1, policy_of=None)
+    assert set(curves) == {("one_step_open_loop", "nn_d1", "train"), ("one_step_open_loop", "nn_d1", "test")}
+    assert curves[("one_step_open_loop", "nn_d1", "test")][0]["mse_td"].shape == (5, 15)

@@ -115,7 +115,7 @@ def _trajectory_task(spec: tuple) -> dict:
 def one_step_study(data: dict, scalers: dict, name: str, seeds, epochs: int, policy_of) -> dict:
     """One-step models trained on class ``name``'s training set, one per seed (an executor task each;
     ``policy_of`` a top-level function), rolled out open loop on the logged actions and closed loop with
-    ``policy_of(dataset)`` in the loop, on both splits."""
+    ``policy_of(dataset)`` in the loop (open loop only where ``policy_of`` is None), on both splits."""
     specs = [(data[name], scalers[name], epochs, seed, policy_of) for seed in seeds]
     curves: dict[tuple, list] = {}
     for result in run_tasks(_one_step_task, specs, desc="one-step models"):
@@ -132,10 +132,11 @@ def _one_step_task(spec: tuple) -> dict:
     for split in ("train", "test"):
         ds = data[split]
         with np.errstate(all="ignore"):
-            open_loop = rollout_open_loop(model, ds["initial_states"], ds["actions"])
-            closed_loop, _ = rollout_closed_loop(model, ds["initial_states"], policy_of(ds), HORIZON)
-        out[("one_step_open_loop", split)] = evaluation(open_loop, ds["states"], scaler)
-        out[("one_step_closed_loop", split)] = evaluation(closed_loop, ds["states"], scaler)
+            out[("one_step_open_loop", split)] = evaluation(
+                rollout_open_loop(model, ds["initial_states"], ds["actions"]), ds["states"], scaler)
+            if policy_of is not None:
+                closed_loop, _ = rollout_closed_loop(model, ds["initial_states"], policy_of(ds), HORIZON)
+                out[("one_step_closed_loop", split)] = evaluation(closed_loop, ds["states"], scaler)
     return out
 
 

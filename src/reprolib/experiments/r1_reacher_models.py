@@ -25,6 +25,15 @@ its stability rule reads the four joints that move the tip). At 100 rad/s the an
 into the state's blocks (``STATE_BLOCKS``), and variant ``without_forearm_roll`` recomputes every metric with
 eq. 21 over the 18 components left once the forearm roll's cos q4, sin q4 and q_dot4 are dropped (same
 models, same predictions; ``<variant>__<metric>`` in the metrics, read by the claims' explanations).
+
+Variant ``lineage_state`` (declared, from the public code R1 builds on, natolambert/continuousprediction:
+``conf/envs/reacher.yaml``'s ``state_indices`` and ``evaluate.py``): that code's reacher models and its MSE use
+15 of the 21 components, cos q, sin q and q_dot (``LINEAGE_DIMS``); the goal and goal - tip are neither model
+inputs nor outputs. R1 lists the 21-dim state and does not say which components its models predict. Here a
+one-step model is trained on those 15 components (open loop on the logged actions: the closed loop needs the
+policy's 21-dim input) and every model is scored with eq. 21 over them; the trajectory-based models are the
+primary ones, rescored. The lineage's own MSE takes the mean over the components with the test batch's
+min-max; eq. 21's sum with the training set's min-max is kept, so ratios between models compare.
 """
 from __future__ import annotations
 
@@ -50,6 +59,8 @@ STATE_BLOCKS = {"cos q (joints 0-3)": (0, 1, 2, 3), "sin q (joints 0-3)": (5, 6,
                 FOREARM_ROLL_BLOCK: FOREARM_ROLL, "goal": (10, 11, 12),
                 "q_dot (joints 0-3)": (13, 14, 15, 16), "goal - tip": (18, 19, 20)}
 WITHOUT_FOREARM_ROLL = "without_forearm_roll"
+LINEAGE_DIMS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 13, 14, 15, 16, 17)   # cos q, sin q, q_dot: the lineage's state_indices
+LINEAGE_STATE = "lineage_state"
 #: the (model, class, split) curves of the block table: Table 4's rows and Table 5's
 BLOCK_ROWS = (("one_step_open_loop", NN_TABLE4, "test"), ("one_step_closed_loop", NN_TABLE4, "test"),
               ("trajectory", "pid", "test"), ("trajectory", "pid", "train"),
@@ -92,7 +103,17 @@ def run_study(params: ReacherModelsParams, root: Path | str) -> dict:
                  for name in names for split in ("train", "test")}
     curves = train_and_evaluate(data, scalers, names, seeds, TrajectoryConfig(epochs=params.trajectory_epochs))
     curves.update(one_step_study(data, scalers, NN_TABLE4, seeds, params.one_step_epochs, nn_closed_loop_policy))
-    return {"curves": curves, "baselines": baselines, "scalers": scalers, "data": data, "seeds": seeds, "names": names}
+    lineage = {NN_TABLE4: {split: state_components(data[NN_TABLE4][split], LINEAGE_DIMS) for split in ("train", "test")}}
+    lineage_curves = one_step_study(lineage, {NN_TABLE4: fit_minmax(lineage[NN_TABLE4]["train"]["states"])}, NN_TABLE4,
+                                    seeds, params.one_step_epochs, policy_of=None)
+    return {"curves": curves, "baselines": baselines, "scalers": scalers, "data": data, "seeds": seeds, "names": names,
+            "lineage_curves": lineage_curves}
+
+
+def state_components(ds: dict, dims) -> dict:
+    """Dataset ``ds`` with its states ``(n, T+1, 21)`` and initial states ``(n, 21)`` cut to components ``dims``."""
+    dims = list(dims)
+    return {**ds, "states": ds["states"][..., dims], "initial_states": ds["initial_states"][..., dims]}
 
 
 def _label(name: str) -> str:
@@ -174,11 +195,41 @@ def without_dims(study: dict, dropped) -> dict:
     return {**study, "curves": curves, "baselines": baselines}
 
 
+def lineage_state_study(study: dict) -> dict:
+    """``study`` under variant ``lineage_state`` (module docstring): eq. 21 over :data:`LINEAGE_DIMS`, the
+    one-step open loop from the model trained on those components."""
+    variant = without_dims(study, [d for d in range(21) if d not in LINEAGE_DIMS])
+    for split in ("train", "test"):
+        variant["curves"][("one_step_open_loop", NN_TABLE4, split)] = \
+            study["lineage_curves"][("one_step_open_loop", NN_TABLE4, split)]
+    return variant
+
+
 def variant_metrics(study: dict, params: ReacherModelsParams) -> dict:
-    """Every metric of :func:`metrics` under variant ``without_forearm_roll`` (module docstring), as
-    ``without_forearm_roll__<name>``."""
-    variant = without_dims(study, FOREARM_ROLL)
-    return {f"{WITHOUT_FOREARM_ROLL}__{k}": v for k, v in metrics(variant, tables(variant, params)).items()}
+    """Every metric of :func:`metrics` under the declared variants (module docstring) as ``<variant>__<name>``:
+    ``without_forearm_roll`` and ``lineage_state``."""
+    variants = {WITHOUT_FOREARM_ROLL: without_dims(study, FOREARM_ROLL), LINEAGE_STATE: lineage_state_study(study)}
+    return {f"{name}__{k}": v for name, variant in variants.items()
+            for k, v in metrics(variant, tables(variant, params)).items()}
+
+
+#: the claims' metrics shown per reading in :func:`variant_table`
+VARIANT_COLUMNS = {"mse_test_one_step_reacher": "one-step, open loop (test)",
+                   "mse_test_traj_nn_d1_reacher": "trajectory-based, NN d1 (test)",
+                   "mse_test_traj_pid_reacher": "trajectory-based, PID (test)",
+                   "mse_test_one_step_over_best_traj_reacher": "one-step / best trajectory-based",
+                   "mse_test_pid_over_nn_reacher": "PID / NN d1", "min_test_over_train_reacher": "min test / train (NN depths)"}
+READINGS = {"": "R1's protocol: eq. 21 over the 21-dim state",
+            WITHOUT_FOREARM_ROLL: "without_forearm_roll: eq. 21 over the 18 components without cos q4, sin q4, q_dot4",
+            LINEAGE_STATE: "lineage_state: eq. 21 over cos q, sin q, q_dot (15); one-step model trained on them"}
+
+
+def variant_table(all_metrics: dict) -> pd.DataFrame:
+    """Table 4's numbers and the claims' ratios under R1's protocol and each declared variant, one row per reading
+    (from the metrics of :func:`metrics` and :func:`variant_metrics`)."""
+    return pd.DataFrame([{"reading": label, **{column: all_metrics[f"{variant}__{name}" if variant else name]
+                                               for name, column in VARIANT_COLUMNS.items()}}
+                         for variant, label in READINGS.items()])
 
 
 def metrics(study: dict, tabs: dict) -> dict:
