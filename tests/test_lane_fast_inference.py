@@ -5,7 +5,7 @@ import torch
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
-from reprolib.lane.fast_inference import FAST_KINDS, FastSurrogate, fast_surrogate, forward_macs, surrogate_kind
+from reprolib.lane.fast_inference import FAST_KINDS, FastSurrogate, _CNNNet, fast_surrogate, forward_macs, surrogate_kind
 from reprolib.lane.rollout import closed_loop, time_closed_loop
 from reprolib.lane.surrogates import SURROGATES, make_surrogate
 from reprolib.lane.windows import Scaler
@@ -202,7 +202,8 @@ def test_the_fastest_candidate_is_kept_per_shape(scaler):
     model = fast_surrogate(make_surrogate("mlp", 2, 1, 4, scaler=scaler, seed=0)).prepare(1, 3)
     assert set(model.paths.values()) <= {"traced", "eager"} and {s[0] for s in model.paths} == {1, 3}
     cnn = fast_surrogate(make_surrogate("cnn", 2, 1, 4, scaler=scaler, seed=0)).prepare(2)
-    assert set(cnn.paths.values()) <= {"traced", "eager", "traced, shifted conv", "eager, shifted conv"}
+    assert set(cnn.paths.values()) <= {f"{how}{variant}" for how in ("traced", "eager")
+                                       for variant in ("", ", shifted conv", ", windows, then shifted conv")}
     eager = fast_surrogate(make_surrogate("lstm", 2, 1, 4, scaler=scaler, seed=0), trace=False).prepare(2)
     assert set(eager.paths.values()) <= {"eager", "numba"}              # no torch.jit with trace=False
     mlp = fast_surrogate(make_surrogate("mlp", 2, 1, 4, scaler=scaler, seed=0), trace=False).prepare(2)
@@ -217,7 +218,7 @@ def test_every_candidate_network_equals_the_plain_model(name, kwargs, scaler):
     equals the plain model to 1e-5, one scene and many; the variants are offered for these kinds."""
     plain = model(name, scaler, seed=5, **kwargs)
     fast = fast_surrogate(plain)
-    assert len(fast._nets) == 2
+    assert len(fast._nets) == (3 if name == "cnn" else 2)
     for B in (1, 7):
         x = history(B, seed=B + 20)
         with torch.no_grad():
@@ -241,3 +242,11 @@ def test_compiled_lstm_keeps_the_nan_pattern_and_one_layer(name, scaler):
     out = compiled(x)
     assert_same_nan_pattern(out, ref)
     assert "numba" not in fast_surrogate(model(name, scaler, num_layers=2, hidden=8))._nets
+
+
+def test_cnn_variant_takes_one_choice_per_conv_layer(scaler):
+    plain = model("cnn", scaler, seed=1)
+    assert _CNNNet(plain, shifted=(False, True)).shifted == (False, True)
+    assert _CNNNet(plain, shifted=True).shifted == (True, True)
+    with pytest.raises(ValueError, match="one per conv layer"):
+        _CNNNet(plain, shifted=(True,))

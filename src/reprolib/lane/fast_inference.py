@@ -18,7 +18,9 @@ The rewrites (measured causes: the review in issue 13)
   layer takes the flattened ``(N, C)`` map with its weight columns permuted once at build time
   (``c * N + n`` -> ``n * C + c``). Then trace + freeze. Variant ``shifted conv``: each conv as ONE matmul of the
   unpadded input by the k taps side by side, the k column blocks then added at their robot offsets (no
-  window copy; measured 653 -> 557 us a forward at 100 scenes, slower at one).
+  window copy; measured 653 -> 557 us a forward at 100 scenes, slower at one). Variant ``windows, then shifted
+  conv``: the first conv on its windows (its input has few channels, so the taps' matmul would have a short
+  inner dimension), the second shifted.
 - ``lstm``: the cell unrolled over the ``n`` (short: R2's n = 2) past steps: per step ``addmm`` of the input
   projection, ``h @ W_hh`` added in place, gates in place; the first step starts from ``h = c = 0``, so its
   recurrent product and ``f * c`` (exact zeros) are skipped; gate columns are reordered ``i, f, o, g`` at
@@ -126,11 +128,13 @@ class _CNNNet(nn.Module):
     """``shifted=False``: each conv as one matmul on the ``unfold`` windows (im2col); ``shifted=True``: as ONE
     matmul of the unpadded input by the k kernel taps side by side, ``(C_in, k * C_out)``, then the k column
     blocks added at their robot offsets (no window copy: at 100 scenes the windows' strided copy was 20 % of
-    the forward). The same products, summed in another order."""
+    the forward). The same products, summed in another order. A pair ``(first, second)`` chooses per conv."""
 
-    def __init__(self, model: CNNSurrogate, shifted: bool = False):
+    def __init__(self, model: CNNSurrogate, shifted: bool | tuple[bool, bool] = False):
         super().__init__()
-        self.shifted = bool(shifted)
+        self.shifted = (bool(shifted),) * 2 if isinstance(shifted, bool) else tuple(bool(s) for s in shifted)
+        if len(self.shifted) != 2:
+            raise ValueError(f"shifted is one bool or one per conv layer (2), got {shifted!r}")
         convs = [m for m in model.conv if isinstance(m, nn.Conv1d)]
         lins = [m for m in model.fc if isinstance(m, nn.Linear)]
         if len(convs) != 2 or len(lins) != 2:
@@ -149,7 +153,7 @@ class _CNNNet(nn.Module):
                 raise ValueError(f"unsupported Conv1d padding {conv.padding!r}")
             self.pads.append((left, right))
             c_out, c_in, _ = conv.weight.shape
-            if self.shifted:                                # (C_out, C_in, k) -> (C_in, k * C_out), tap-major columns
+            if self.shifted[i]:                             # (C_out, C_in, k) -> (C_in, k * C_out), tap-major columns
                 w = conv.weight.permute(1, 2, 0).reshape(c_in, k * c_out)
             else:                                           # -> (C_in * k, C_out), unfold's (channel, tap) rows
                 w = conv.weight.reshape(c_out, c_in * k).t()
@@ -169,9 +173,9 @@ class _CNNNet(nn.Module):
     def forward(self, x):                                   # x: (B, N, n, F)
         B, N = x.shape[0], x.shape[1]
         z = x.reshape(B, N, -1)                             # channels last: (B, N, C_in)
-        for w, b, (left, right), k in ((self.cw0, self.cb0, self.pads[0], self.k[0]),
-                                       (self.cw1, self.cb1, self.pads[1], self.k[1])):
-            if self.shifted:
+        for w, b, (left, right), k, shifted in ((self.cw0, self.cb0, self.pads[0], self.k[0], self.shifted[0]),
+                                                (self.cw1, self.cb1, self.pads[1], self.k[1], self.shifted[1])):
+            if shifted:
                 z = self._shifted_conv(z, w, b, k, left)
             else:
                 cols = F.pad(z, (0, 0, left, right)).unfold(1, k, 1)     # (B, N, C_in, k) windows
@@ -475,6 +479,7 @@ class FastSurrogate(Surrogate):
             nets = {"eager": net}
             if kind == "cnn":
                 nets["eager, shifted conv"] = _CNNNet(model, shifted=True).eval()
+                nets["eager, windows, then shifted conv"] = _CNNNet(model, shifted=(False, True)).eval()
             elif kind in ("lstm", "lstm_matrix") and net.layers == 1:
                 nets["numba"] = _LSTMCompiled(net)
             graph = _Graph(model, model.dtype if kind == "gcn" else None).eval() if kind in ("gcn", "gat") else None
