@@ -87,6 +87,14 @@ def test_every_rule_can_decide_and_reads_metrics_its_results_file_has(root, path
         assert used <= available, f"{row.id}: {sorted(used - available)} not in {results.name} (or its timing twin)"
 
 
+def test_every_tested_claim_names_its_evidence_and_every_untested_one_says_why(root):
+    reg = load_registry(root / "data/claims/registry.csv")
+    tested = reg[reg.results != ""]
+    assert (tested.evidence != "").all(), tested.loc[tested.evidence == "", "id"].tolist()
+    untested = reg[reg.results == ""]
+    assert (untested.kind_reason != "").all(), untested.loc[untested.kind_reason == "", "id"].tolist()
+
+
 def test_registry_refuses_unknown_kinds_and_unexplained_setup_claims(tmp_path):
     good = registry([dict(id="A", report="R1", kind="setup", kind_reason="configuration")])
     good.to_csv(tmp_path / "ok.csv", index=False)
@@ -144,7 +152,10 @@ def test_build_report_reads_only_artifacts(tmp_path, root):
              paper_value="3"),
         dict(id="R1-03", report="R1", claim="the track fits", kind="setup", kind_reason="fitted"),
         dict(id="R2-01", report="R2", claim="later", issue="15"),
+        dict(id="R2-02", report="R2", claim="never", kind_reason="nothing can test it"),
     ]).to_csv(tmp_path / "data/claims/registry.csv", index=False)
+    (tmp_path / "reports/figures").mkdir(parents=True)
+    (tmp_path / "reports/figures/r1_uncited.png").write_bytes(b"\x89PNG")
     (tmp_path / "data/claims/beyond.csv").write_text(
         "id,report,finding,metric,results,rule,evidence\nB1-01,R1,v is below w,v,s,v < w,table:r1_t\n")
     summary = build_report(tmp_path)
@@ -153,7 +164,12 @@ def test_build_report_reads_only_artifacts(tmp_path, root):
     assert "[R1-02](r1.md#r1-02)" in summary and "10x" in summary and "unexplained" in summary   # discrepancy
     assert "| B1-01 | R1: v is below w | 1.5" in summary and "holds" in summary
     assert "[R2-01](r2.md#r2-01)" in summary and "R2 part 2" in summary                       # not built yet
+    assert "R2-02: nothing can test it" in summary                                            # and why
     assert "Supports [R1-01](#r1-01)." in page and '<a id="r1-01"></a>R1-01' in page
+    assert "Supports no claim" in page.split("### r1_uncited")[1]                          # an uncited figure says so
+    assert "[`v`](metrics/s.json)" in page                                                  # claim -> metric file
+    index = summary.split("## Claim index")[1]                                               # claim -> figure, one click
+    assert "[R1-01](r1.md#r1-01)" in index and "[r1_t](tables/r1_t.md)" in index
     assert (tmp_path / "reports/figures/summary_verdicts.png").read_bytes()[:4] == b"\x89PNG"
     counts = json.loads((tmp_path / "reports/metrics/report.json").read_text())
     assert counts["findings_reproduced"] == 1 and counts["findings_partly"] == 1 and counts["claims_setup"] == 1
@@ -176,6 +192,10 @@ def test_r3_claims_name_the_flagged_runs_they_rest_on(tmp_path):
     claim = pd.Series({"metric": "car_scratch_episodes_to_converge", "rule": "ship_straight_1s_plateau > 0.5",
                        "partly_rule": ""})
     assert run_flags(claim, flagged) == "car_straight seed 2: did not reach 0.8"   # alias; 1s is another run
+    ratio = pd.Series({"metric": "ship_over_car_episodes_to_converge", "rule": "ship_over_car_episodes_to_converge > 2",
+                       "partly_rule": ""})                                         # both sides of the ratio
+    assert run_flags(ratio, flagged) == ("ship_straight seed 0: collapsed and did not reach 0.8; "
+                                         "car_straight seed 2: did not reach 0.8")
 
 
 def test_declared_variant_verdicts_use_the_same_rule_on_the_variant_stage(metrics_dir):

@@ -7,9 +7,10 @@ contradiction, evidence, issue``
 
 ``kind`` is ``finding`` (a result the report claims), ``setup`` (holds by construction or configuration:
 a track fitted to a table, a hyperparameter set to the report's) or ``not applicable`` (a property our
-stand-ins cannot have), with a one-line ``kind_reason``; ``contradiction`` says where the report
-contradicts itself on the claim; ``evidence`` names the tables and figures that show it
-(``table:<name>;figure:<name>``).
+stand-ins cannot have), with a one-line ``kind_reason``; a finding that no stage tests (no ``results``)
+says why there. ``contradiction`` says where the report contradicts itself on the claim; ``evidence``
+names the tables and figures that show it (``table:<name>;figure:<name>``; every claim with ``results``
+has one).
 
 ``results`` names a stage's metrics file ``reports/metrics/<results>.json``; its wall-clock twin
 ``<results>_timing.json`` (``Run.timings``), if present, is read with it (the two share no name), so a

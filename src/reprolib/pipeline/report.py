@@ -55,6 +55,10 @@ PENALTY_CLAIMS, PER_SECOND = ("R3-17", "R3-18"), {"_per_s": ""}
 #: metric-name prefixes of r3_40 that stand for a run of the diagnosis table
 RUN_ALIASES = {"car_scratch": "car_straight", "ship_scratch": "ship_straight", "finetune": "car_finetune",
                "finetuned": "car_finetune", "zero_shot": "ship_straight", "car_trained": "car_straight"}
+#: R3 ratio metrics -> the runs both sides of the ratio come from (a name prefix names only its first run)
+RATIO_RUNS = {"ship_over_car_episodes_to_converge": ("ship_straight", "car_straight"),
+              "car_over_ship_time_to_master": ("car_straight", "ship_straight"),
+              "car_curved_over_straight_episodes": ("car_curved", "car_straight")}
 MAX_INLINE_ROWS = 30
 
 PREAMBLE = """# Reproduction report
@@ -117,12 +121,16 @@ def flagged_runs(root: Path, profile: str = "table1") -> dict[str, list[str]]:
 
 
 def run_flags(claim, flagged: dict[str, list[str]]) -> str:
-    """The flagged A3C runs a claim's metric or rules read (by the run names their metric names start with)."""
+    """The flagged A3C runs a claim's metric or rules read (by the run names their metric names start with, both
+    runs of a ratio in :data:`RATIO_RUNS`)."""
     names = set()
     for text in (claim.metric, claim.rule, claim.partly_rule):
         names |= {w for w in text.replace("(", " ").replace(")", " ").split() if w.isidentifier()}
     hits = []
     for name in sorted(names):
+        if name in RATIO_RUNS:
+            hits += [flag for run in RATIO_RUNS[name] for flag in flagged.get(run, [])]
+            continue
         for alias, run in RUN_ALIASES.items():
             if name == alias or name.startswith(alias + "_"):
                 name = run + name[len(alias):]
@@ -222,19 +230,23 @@ def summary_figure(counts: pd.DataFrame, path: Path) -> Path:
     return path
 
 
-def _figure_claims(claims: pd.DataFrame) -> dict[str, list[str]]:
-    """figure or table name -> the claim ids whose evidence names it."""
-    supports: dict[str, list[str]] = {}
+def _figure_claims(claims: pd.DataFrame) -> dict[tuple[str, str], list[str]]:
+    """``("figure" | "table", name)`` -> the claim ids whose evidence names it, each once."""
+    supports: dict[tuple[str, str], list[str]] = {}
     for _, c in claims.iterrows():
-        for _, name in _evidence(c.evidence):
-            supports.setdefault(name, []).append(c.id)
+        for kind, name in _evidence(c.evidence):
+            ids = supports.setdefault((kind, name), [])
+            if c.id not in ids:
+                ids.append(c.id)
     return supports
 
 
-def _supports(supports: dict, name: str) -> str:
-    """The caption's tail naming the claims an artifact is evidence for."""
-    ids = supports.get(name, [])
-    return f" Supports {', '.join(f'[{i}](#{i.lower()})' for i in ids)}." if ids else ""
+def _supports(supports: dict, kind: str, name: str) -> str:
+    """The caption's tail naming the claims an artifact is evidence for (a figure no claim cites says so)."""
+    ids = supports.get((kind, name), [])
+    if ids:
+        return f" Supports {', '.join(f'[{i}](#{i.lower()})' for i in ids)}."
+    return " Supports no claim (context, a diagnostic or a declared variant)." if kind == "figure" else ""
 
 
 def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFrame) -> str:
@@ -256,6 +268,8 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
         shown = pd.DataFrame({
             "id": [f'<a id="{i.lower()}"></a>{i}' for i in rows.id], "section": rows.section, "claim": rows.claim,
             "paper": rows.paper_value, "ours": rows.our_value.map(_short), "verdict": rows.verdict,
+            "metric": [f"[`{r.metric}`](metrics/{r.results}.json)" if r.results else (f"`{r.metric}`" if r.metric else "")
+                       for r in rows.itertuples()],
             **{label: rows[column].replace("", "-") for column, label in DECLARED_VARIANTS.values()
                if (rows[column] != "").any()},
             "evidence": rows.evidence.map(_evidence_links),
@@ -280,7 +294,7 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
         published = published_layout(root, name)
         if published and ours.exists():
             out.append(_md(paper_beside_ours(published["paper"], _read(ours), published["keys"], published["metrics"])))
-            out += ["", _caption(ours) + _supports(supports, name)]
+            out += ["", _caption(ours) + _supports(supports, "table", name)]
             shown_tables.add(name)
         else:
             out.append("Paper values (not reproduced yet):\n\n" + _md(_read(paper_csv)))
@@ -290,7 +304,7 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
         if ours.stem in shown_tables:
             continue
         table = _read(ours)
-        claims_line = _supports(supports, ours.stem)
+        claims_line = _supports(supports, "table", ours.stem)
         out.append(f"### Table `{ours.stem}`")
         if len(table) > MAX_INLINE_ROWS:
             out.append(f"{len(table)} rows: [Markdown](tables/{ours.stem}.md), [CSV](tables/{ours.stem}.csv).")
@@ -299,7 +313,7 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
         out += ["", _caption(ours) + claims_line, ""]
     out += ["## Figures", ""]
     for fig in sorted((root / FIGURES).glob(f"{prefix}_*.png")):
-        claims_line = _supports(supports, fig.stem)
+        claims_line = _supports(supports, "figure", fig.stem)
         out += [f"### {fig.stem}", "", f"![{fig.stem}](figures/{fig.name})", "", _caption(fig) + claims_line, ""]
     return "\n".join(out).rstrip() + "\n"
 
@@ -408,7 +422,8 @@ def summary_page(root: Path, claims: pd.DataFrame, beyond: pd.DataFrame, counts:
     pending = []
     for issue, group in not_built.groupby("issue", sort=True):
         ids = ", ".join(_link(c) for c in group.itertuples())
-        what = ISSUES.get(str(issue), "open issue") if issue else "no issue yet (not planned: see each claim)"
+        what = ISSUES.get(str(issue), "open issue") if issue else "not planned: " + "; ".join(
+            f"{c.id}: {c.kind_reason or 'no reason recorded'}" for c in group.itertuples())
         pending.append({"issue": issue or "-", "what": what, "claims": ids})
     bench = [json.loads(p.read_text()) for p in sorted((root / BENCHMARKS).glob("*.json"))]
     bench_md = _md(pd.DataFrame(bench).reindex(columns=["name", "metric", "ratio", "goal", "goal_met"]).assign(
@@ -416,7 +431,7 @@ def summary_page(root: Path, claims: pd.DataFrame, beyond: pd.DataFrame, counts:
     out = [PREAMBLE,
            "Contents: [Summary](#summary) · [Largest discrepancies](#largest-discrepancies) · "
            "[Findings beyond the reports](#findings-beyond-the-reports) · [Not built yet](#not-built-yet) · "
-           "[Benchmarks](#benchmarks) · [Stage costs](#stage-costs) · detail per report: "
+           "[Benchmarks](#benchmarks) · [Stage costs](#stage-costs) · [Claim index](#claim-index) · detail per report: "
            + " · ".join(f"[{p.upper()}]({p}.md)" for p in REPORTS) + " · [all claims (CSV)](claims.csv)", "",
            "## Summary", "", f"![claims by verdict](figures/{SUMMARY_FIGURE}.png)", "",
            _md(counts.assign(report=counts.report.map(lambda r: f"[{r}]({r.lower()}.md)"))), "",
@@ -431,7 +446,12 @@ def summary_page(root: Path, claims: pd.DataFrame, beyond: pd.DataFrame, counts:
            "## Benchmarks", "", bench_md, "", *scale_out(root),
            "## Stage costs", "", _md(stage_costs(root)), "",
            "Measured `stage_wall_s` of each stage's last run (`reports/metrics/<stage>_timing.json`; `-`: not "
-           "run since timings were recorded). Timed stages measure wall clock and need an otherwise idle machine."]
+           "run since timings were recorded). Timed stages measure wall clock and need an otherwise idle machine.", "",
+           "## Claim index", "",
+           "Every claim with its verdict and the figures and tables that show it (one click away; the claim's row "
+           "on its report page has the rule, the metric and the note).", "",
+           _md(pd.DataFrame({"claim": [_link(c) for c in claims.itertuples()], "kind": claims.kind,
+                             "verdict": claims.verdict, "evidence": claims.evidence.map(_evidence_links)}))]
     return "\n".join(out).rstrip() + "\n"
 
 
