@@ -1556,6 +1556,8 @@ stages:
     - reports/tables/r1_table5_depth_reacher.csv
     - reports/tables/r1_table6_no_policy_reacher.csv
     - reports/tables/r1_reacher_distance_from_origin.csv
+    - reports/tables/r1_reacher_error_by_block.csv
+    - reports/tables/r1_reacher_variants.csv
     - reports/figures/r1_fig12_model_comparison_reacher.png
     - reports/figures/r1_fig13_depth_test_reacher.png
     - reports/figures/r1_fig14_depth_train_reacher.png

@@ -153,7 +153,7 @@ _PRIMARY: tuple[Stage, ...] = (
         notebook="notebooks/r1/65_reacher_models.ipynb",
         inputs=("data/r1/reacher_trajectories",),
         tables=("r1_table4_model_comparison_reacher", "r1_table5_depth_reacher", "r1_table6_no_policy_reacher",
-                "r1_reacher_distance_from_origin"),
+                "r1_reacher_distance_from_origin", "r1_reacher_error_by_block", "r1_reacher_variants"),
         figures=("r1_fig12_model_comparison_reacher", "r1_fig13_depth_test_reacher", "r1_fig14_depth_train_reacher",
                  "r1_fig15_no_policy_reacher"),
     ),
