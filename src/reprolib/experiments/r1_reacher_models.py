@@ -44,6 +44,7 @@ import pandas as pd
 from pydantic import NonNegativeInt, PositiveInt
 
 from ..analysis.prediction_metrics import fit_minmax, zeros_baseline
+from ..envs.reacher import OBS_DIM
 from ..models.trajectory import TrajectoryConfig
 from ..pipeline.params import notebook_params
 from ..policies import reacher_trajectories as rt
@@ -175,10 +176,11 @@ def error_by_block(study: dict) -> pd.DataFrame:
             continue
         per_dim = np.mean([run["mse_td"].sum(axis=0) for run in study["curves"][key]], axis=0)   # (21,)
         blocks = {block: float(per_dim[list(dims)].sum()) for block, dims in STATE_BLOCKS.items()}
-        total = float(per_dim.sum())
-        share = 100.0 * blocks[FOREARM_ROLL_BLOCK] / total
-        rows.append({"model": _block_label(key), "dataset": key[1], "split": key[2], "mse": total, **blocks,
-                     "forearm_roll_share": share if np.isfinite(share) else np.nan})
+        total = per_dim.sum()
+        with np.errstate(all="ignore"):                     # an infinite or zero total has no share: NaN
+            share = 100.0 * blocks[FOREARM_ROLL_BLOCK] / total
+        rows.append({"model": _block_label(key), "dataset": key[1], "split": key[2], "mse": float(total), **blocks,
+                     "forearm_roll_share": float(share) if np.isfinite(share) else np.nan})
     return pd.DataFrame(rows)
 
 
@@ -186,7 +188,7 @@ def without_dims(study: dict, dropped) -> dict:
     """``study`` with eq. 21 over the state components left once ``dropped`` are removed: every curve's
     ``mse_t`` from its ``mse_td`` and the all-zeros baselines refitted on the kept components (min-max is per
     component, so their normalisation is unchanged)."""
-    keep = [d for d in range(next(iter(study["curves"].values()))[0]["mse_td"].shape[-1]) if d not in set(dropped)]
+    keep = [d for d in range(OBS_DIM) if d not in set(dropped)]
     curves = {key: [{"mse_t": run["mse_td"][:, keep].sum(axis=-1), "mse_td": run["mse_td"][:, keep]} for run in runs]
               for key, runs in study["curves"].items()}
     baselines = {(name, split): zeros_baseline(study["data"][name][split]["states"][..., keep],
@@ -198,7 +200,7 @@ def without_dims(study: dict, dropped) -> dict:
 def lineage_state_study(study: dict) -> dict:
     """``study`` under variant ``lineage_state`` (module docstring): eq. 21 over :data:`LINEAGE_DIMS`, the
     one-step open loop from the model trained on those components."""
-    variant = without_dims(study, [d for d in range(21) if d not in LINEAGE_DIMS])
+    variant = without_dims(study, set(range(OBS_DIM)) - set(LINEAGE_DIMS))
     for split in ("train", "test"):
         variant["curves"][("one_step_open_loop", NN_TABLE4, split)] = \
             study["lineage_curves"][("one_step_open_loop", NN_TABLE4, split)]
