@@ -1,4 +1,4 @@
-"""Batched reacher rollouts (NumPy) versus the PyBullet env in a Python loop, same policy, same run.
+"""Batched reacher rollouts (compiled arm) versus the PyBullet env in a Python loop, same policy, same run.
 
 Record ``reacher_batched_rollout``:
     value    = control steps/s of ``reprolib.envs.arm_dynamics.rollout`` over ``--n-arms`` arms at once
@@ -8,10 +8,12 @@ Record ``reacher_batched_rollout``:
                (PyBullet, same physics: damping torques and the exact armature treatment every sub-step)
                with the same policy evaluated one observation at a time
     goal     = ratio >= 100 (issue "R1 on the 5-joint 3-D reacher": batched rollouts for CMA-ES)
-Details add the physics-only loop rates (``ReacherSim.step``, and PyBullet with damping but no armature
-treatment, i.e. the cheapest PyBullet loop of this arm), the batched rate at a CMA-ES-sized population
-(``--population``) keeping whole trajectories (``trajectories=True``, as dataset generation does), the
-batch/PyBullet agreement over the timed env episodes, the load average and the thread count.
+Details add the NumPy tape replay's rate on the same arms (``ArmBatch(backend="numpy")``, the reference
+the compiled default is generated from, bit-identical) and the compiled / replay ratio, the physics-only
+loop rates (``ReacherSim.step``, and PyBullet with damping but no armature treatment, i.e. the cheapest
+PyBullet loop of this arm), the batched rate at a CMA-ES-sized population (``--population``) keeping whole
+trajectories (``trajectories=True``, as dataset generation does), the batch/PyBullet agreement over the
+timed env episodes, the load average and the thread count.
 
 The policy is a PD controller towards random joint targets (gains, targets one draw per arm, as the
 lineage's PID policies draw theirs), ``a = clip(P (q* - q) - D q_dot, -1, 1)`` with ``q = atan2(sin, cos)``
@@ -105,6 +107,10 @@ def main(repeats: int, seed: int, n_arms: int, population: int, horizon: int, lo
         def run(policy=policy, q0=q0, qd0=qd0, goal=goal, keep=keep):
             return rollout(policy, q0, qd0, goal, horizon, arm=arm, trajectories=keep)
         rates[key] = n * horizon / best_time(run, repeats)
+        if key == "search":
+            replay = ArmBatch(params, threads=threads, backend="numpy")
+            rates["numpy_replay"] = n * horizon / best_time(
+                lambda: rollout(policy, q0, qd0, goal, horizon, arm=replay, trajectories=False), repeats)
     loop, err = loop_rate(repeats, seed, horizon, loop_episodes, params)
     physics = sim_rate(repeats, seed, horizon, params)
     bare = sim_rate(repeats, seed, horizon, ReacherParams(armature=0.0))
@@ -113,6 +119,8 @@ def main(repeats: int, seed: int, n_arms: int, population: int, horizon: int, lo
         n_arms=n_arms, horizon=horizon, repeats=repeats, seed=seed, threads=threads,
         loop_episodes=loop_episodes, population=population, population_trajectories_rate=rates["population"],
         population_trajectories_ratio=rates["population"] / loop,
+        numpy_replay_rate=rates["numpy_replay"],
+        ratio_compiled_over_numpy_replay=rates["search"] / rates["numpy_replay"],
         sim_step_loop_rate=physics, ratio_vs_sim_step_loop=rates["search"] / physics,
         bare_pybullet_loop_rate=bare, ratio_vs_bare_pybullet_loop=rates["search"] / bare,
         agreement_max_abs_q_rad=float(err.max()), agreement_median_abs_q_rad=float(np.median(err)),
@@ -124,7 +132,7 @@ def main(repeats: int, seed: int, n_arms: int, population: int, horizon: int, lo
           f"trajectories); env loop {loop:.3g}, ReacherSim loop {physics:.3g}, bare PyBullet loop {bare:.3g}")
     print(f"ratio vs env loop {s / loop:.0f}x (goal 100x; {pop / loop:.0f}x at {population} arms with trajectories);"
           f" vs ReacherSim loop {s / physics:.0f}x; vs bare PyBullet loop {s / bare:.0f}x;"
-          f" agreement max |dq| {err.max():.2g} rad")
+          f" agreement max |dq| {err.max():.2g} rad; compiled / NumPy replay {s / rates['numpy_replay']:.1f}x")
     print(path)
 
 

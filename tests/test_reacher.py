@@ -1,6 +1,9 @@
 """The 5-joint 3-D reacher (R1 section 5.1.2): the model file, PyBullet ground truth, the gymnasium env, and
 the batched NumPy dynamics of ``reprolib.envs.arm_dynamics`` against PyBullet."""
 import math
+import os
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -282,6 +285,59 @@ def test_limit_sweeps_reach_the_target_velocity_one_sided_and_capped():
     assert v[0, 1] == 2.0 and v[2, 1] == 0.5                                   # moving away: no impulse
     assert v[0, 2] == pytest.approx(-1000.0 + c * LIMIT_MAX_IMPULSE)           # capped impulse
     assert np.all(v[[1, 3, 4]] == 0.3)                                         # the other joints untouched
+
+
+def test_compiled_arm_is_bit_identical_to_the_numpy_replay():
+    """The compiled arm (the default) is generated from the traced tape the NumPy replay runs, operation for
+    operation: whole rollouts agree bit for bit with the joint limits engaged (saturating policies drive
+    several joints onto their limits) and without limits, and so does one step from states past the limits."""
+    rng = np.random.default_rng(11)
+    n = 40
+    q0, qd0 = rng.uniform(-0.01, 0.01, (n, 5)), rng.uniform(-0.01, 0.01, (n, 5))
+    goal = rng.uniform(-0.5, 0.5, (n, 3))
+    for params, scale, damp in ((ReacherParams(), 3.0, 0.0), (FREE, 0.3, 0.1)):
+        W = rng.normal(size=(21, 5))
+        policy = lambda obs: scale * np.tanh(obs @ W) - damp * obs[:, 13:18]   # damped without limits: bounded
+        ref = rollout(policy, q0, qd0, goal, 100, arm=ArmBatch(params, backend="numpy"))
+        out = rollout(policy, q0, qd0, goal, 100, arm=ArmBatch(params))
+        for field in ("q", "q_dot", "observations", "actions", "rewards"):
+            np.testing.assert_array_equal(getattr(out, field), getattr(ref, field), err_msg=field)
+        if params.joint_limits:
+            at_limit = (ref.q <= JOINT_LOWER) | (ref.q >= JOINT_UPPER)
+            assert at_limit.any(axis=(0, 1)).sum() >= 3 and at_limit.mean() > 0.05   # the limit rows did work
+    q = mid_range(rng, 200)
+    past = rng.random((200, 4)) < 0.5
+    beyond = np.where(rng.random((200, 4)) < 0.5, JOINT_LOWER[:4] - 0.03, JOINT_UPPER[:4] + 0.03)
+    q[:, :4] = np.where(past, beyond, q[:, :4])
+    qd, tau = rng.uniform(-3, 3, (200, 5)), rng.uniform(-25, 25, (200, 5))
+    for a, b in zip(ArmBatch().step(q, qd, tau), ArmBatch(backend="numpy").step(q, qd, tau)):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="unknown backend 'torch'; allowed: compiled, numpy"):
+        ArmBatch(backend="torch")
+
+
+def test_compiled_kernels_are_cached_on_disk_or_compiled_in_memory(tmp_path):
+    """The generated kernels go to the cache folder under the hash of their source (numba's on-disk cache
+    beside them); where the folder cannot be made the same kernels are compiled in memory, same results."""
+    code = f"""
+import numpy as np
+from reprolib.envs.arm_dynamics import ArmBatch, kernel_cache_dir
+q, qd, tau = np.full((3, 5), -0.3), np.ones((3, 5)), np.full((3, 5), 20.0)
+q[:, 3] = 0.01                                             # the elbow past its upper limit: the sweeps run
+print(kernel_cache_dir(), repr(ArmBatch().step(q, qd, tau)[1].tolist()))
+"""
+    runs = {}
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    for label, folder in (("cold", tmp_path / "kernels"), ("warm", tmp_path / "kernels"), ("memory", blocker / "x")):
+        env = dict(os.environ, REPROLIB_KERNEL_CACHE=str(folder))
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        runs[label] = out.stdout.strip().splitlines()[-1]
+        assert runs[label].startswith(str(folder))
+    assert len({r.split(" ", 1)[1] for r in runs.values()}) == 1                       # the same velocities
+    files = sorted(p.name for p in (tmp_path / "kernels").glob("*.py"))
+    assert len(files) == 3 and all(f.startswith("_reprolib_arm_kernel_") for f in files)   # kinematics, free, columns
+    assert any((tmp_path / "kernels" / "__pycache__").glob("*.nbi"))                    # numba's index
 
 
 def test_joint_limits_off_lets_the_elbow_pass(free_sim, sim):

@@ -86,6 +86,34 @@ def test_batched_rollout_matches_pybullet_for_pd_without_limits():
     np.testing.assert_allclose(batched.actions, actions, atol=1e-9)
 
 
+def test_chunks_are_balanced_over_the_workers():
+    sizes = lambda n, c, w: [sl.stop - sl.start for sl in rt.balanced_chunks(n, c, w)]
+    assert sizes(100, 50, 2) == [50, 50]
+    assert sizes(151, 50, 2) == [38, 38, 38, 37]           # not 50, 50, 50, 1: no worker idles on a lone chunk
+    assert sizes(76, 50, 2) == [38, 38] and sizes(3, 50, 2) == [2, 1] and sizes(7, 3, 1) == [3, 3, 1]
+    assert rt.balanced_chunks(0, 50, 2) == []
+    for n, c, w in ((151, 50, 2), (17, 4, 3), (1, 1, 1)):
+        sl = rt.balanced_chunks(n, c, w)
+        assert sl[0].start == 0 and sl[-1].stop == n and all(a.stop == b.start for a, b in zip(sl, sl[1:]))
+        assert max(s.stop - s.start for s in sl) <= c
+    with pytest.raises(ValueError, match="n_workers must be an int >= 1, got 0"):
+        rt.balanced_chunks(10, 5, 0)
+    with pytest.raises(ValueError, match="chunk_size must be an int >= 1, got 0"):
+        rt.draw_policies("nn", 0, 2, 0, chunk_size=0)
+
+
+def test_pybullet_rollouts_in_chunks_equal_one_client(monkeypatch):
+    """Spreading the PyBullet re-simulation over processes gives the same arrays: a trajectory does not depend
+    on those simulated before it in the same client (chunks run in-process here, each in its own client)."""
+    monkeypatch.setenv("REPROLIB_EXECUTOR", "serial")
+    theta, starts = rt.draw_policies("pid", -1, 5, 3)
+    one = rt.pybullet_rollout("pid", -1, theta, starts, 80)
+    chunked = rt.pybullet_rollouts("pid", -1, theta, starts, 80, n_workers=2)
+    assert len(one) == len(chunked) == 5
+    for a, b in zip(one, chunked):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_settled_rule():
     t = np.arange(101)[None, :, None]
     decaying = np.broadcast_to(np.exp(-0.1 * t), (1, 101, N_JOINTS))

@@ -44,16 +44,27 @@ a contiguous row). The algorithms are written once, generically, over 3-vectors 
 entries are rows or Python floats (the model's constants); the helpers ``_mul``/``_add`` fold the
 constant zeros and ones of the coordinate axes, offsets and diagonal inertias. Each algorithm is *traced*
 once into a tape of NumPy ufunc calls (``_Program``: common subexpressions shared, buffers reused by
-liveness) that replays on whole batches with preallocated outputs: 615 ufunc calls per sub-step. The
-joint-limit sweeps, sequential per arm, are compiled with numba (``_limit_sweeps``; bit-identical to the
-vectorised NumPy sweeps they replaced, which took 75 % of a policy search's time). Speed:
+liveness) that replays on whole batches with preallocated outputs: 615 ufunc calls per sub-step. That
+replay is the reference (``ArmBatch(backend="numpy")``). The default, ``backend="compiled"``, turns the same
+tape into scalar code compiled by numba (``_compiled``, cached on disk), one loop over arms that runs a whole
+control step per arm -- sub-steps, limit rows, ``M^-1``'s columns and the sweeps (``_sweep_arm``) -- in
+registers, bit-identical to the replay (tested). It took 4 generations of 50 depth-1 policy searches
+(1 600 arms) from 14.7 s to 7.4 s (one core, beside another job); an arm
+resting on its limits costs about 5x a free one (the sweeps). Speed:
 ``benchmarks/reacher_batched_rollout.py`` (``reports/benchmarks/reacher_batched_rollout.json``).
 """
 from __future__ import annotations
 
+import hashlib
+import importlib.util
+import math
+import os
+import sys
 import threading
+import types
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 from typing import NamedTuple
 
 import numba
@@ -69,6 +80,7 @@ LIMIT_ROW_ORDER = (1, 0, 3, 2)  # PyBullet's order of the limit rows (its constr
 LIMIT_ERP = 0.2             # shallow overshoot: pushed back at ERP * overshoot / dt
 LIMIT_DEEP = 0.04           # rad: a deeper overshoot is only stopped (split-impulse threshold), not pushed back
 LIMIT_MAX_IMPULSE = 100.0   # N m s per row and sub-step
+BACKENDS = ("compiled", "numpy")   # ArmBatch: the compiled arm (default) or the NumPy tape replay (its reference)
 
 
 # -- constant-folding arithmetic on rows (ndarrays) and model constants (floats) -------------------------
@@ -466,6 +478,71 @@ class _Program:
         return res
 
 
+# -- compiling: the same tape as scalar code, one loop over arms ---------------------------------------------
+# Why by hand: the tape replay above calls ~615 ufuncs per sub-step on short rows, so a policy search spends
+# its time in NumPy's per-call overhead and in memory traffic between the calls; numba compiles straight-line
+# scalar code, but nothing turns a recorded tape into it, hence this small generator. Every tape instruction
+# becomes one scalar operation in the same order (IEEE +, -, *, /, sqrt; math.cos / math.sin are the C
+# library's, as NumPy's float64 cos / sin are on this build; no fastmath), so the compiled arm is
+# bit-identical to the replay (tested: ``test_compiled_arm_is_bit_identical_to_the_numpy_replay``).
+_SCALAR_OPS = {np.add: "{} + {}", np.subtract: "{} - {}", np.multiply: "{} * {}", np.divide: "{} / {}",
+               np.negative: "-{}", np.sqrt: "math.sqrt({})", np.cos: "math.cos({})", np.sin: "math.sin({})"}
+
+
+def _compiled(program: _Program, name: str):
+    """``program`` compiled: a module with the scalar function ``name(x0, ..., x{n-1}) -> tuple of its
+    outputs`` and ``batch(x (n, B), y (n_outputs, B))``, which applies it arm by arm.
+
+    The source goes to a module file named after its hash in :func:`kernel_cache_dir`, so that numba's
+    on-disk cache serves every later process (typing and compiling it takes seconds, and a policy search
+    starts fresh worker processes every round); where that folder cannot be written it is compiled in memory.
+    """
+    n, n_slots = program.n_inputs, program.n_slots
+
+    def ref(r):
+        if r < n:
+            return f"x{r}"
+        if r < n + n_slots:
+            return f"r{r}"
+        return f"({program._consts[r - n - n_slots]!r})"
+    jit = '@numba.njit(cache=True, nogil=True, error_model="numpy")'
+    lines = ["import math", "import numba", "", "", jit, f"def {name}({', '.join(f'x{i}' for i in range(n))}):"]
+    for ufunc, a, b, out in program._code:
+        lines.append(f"    r{out} = " + _SCALAR_OPS[ufunc].format(*[ref(r) for r in (a, b) if r >= 0]))
+    outs = [repr(o) if isinstance(o, float) else f"x{o[1]}" if o[0] == "i" else f"r{n + o[1]}"
+            for o in program._outputs]
+    lines += [f"    return ({', '.join(outs)},)", "", "", jit, "def batch(x, y):", "    for b in range(x.shape[1]):",
+              f"        o = {name}({', '.join(f'x[{i}, b]' for i in range(n))})"]
+    lines += [f"        y[{k}, b] = o[{k}]" for k in range(len(outs))]
+    source = "\n".join(lines) + "\n"
+    module_name = f"_reprolib_arm_kernel_{name}_{hashlib.sha256(source.encode()).hexdigest()[:16]}"
+    if module_name in sys.modules:
+        return sys.modules[module_name]
+    try:
+        path = kernel_cache_dir() / f"{module_name}.py"
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+            tmp.write_text(source)
+            os.replace(tmp, path)             # atomic: a concurrent worker sees the whole file or none
+        spec = importlib.util.spec_from_file_location(module_name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[module_name] = module     # numba's cache finds a function's module by name
+        spec.loader.exec_module(module)
+    except OSError:                           # no cache folder: compiled in memory, for this process only
+        module = types.ModuleType(module_name)
+        sys.modules[module_name] = module
+        exec(compile(source.replace("cache=True", "cache=False"), f"<{module_name}>", "exec"),  # noqa: S102
+             module.__dict__)
+    return module
+
+
+def kernel_cache_dir() -> Path:
+    """Where the generated kernels and numba's cache of them live: ``$REPROLIB_KERNEL_CACHE`` or
+    ``~/.cache/reprolib/arm_kernels`` (a file name is the hash of its source, so stale files are never read)."""
+    return Path(os.environ.get("REPROLIB_KERNEL_CACHE") or Path.home() / ".cache" / "reprolib" / "arm_kernels")
+
+
 def _substeps_fn(params: ReacherParams, substeps: int, mass_matrix: bool):
     """The traced function of ``substeps`` physics steps: inputs ``q, q_dot, tau`` (15 rows).
 
@@ -543,55 +620,130 @@ def _rows(x, name: str, B=None):
 # ~100 small ufunc calls per sub-step. No library solves this PyBullet-specific schedule. The arithmetic is
 # the NumPy version's, operation for operation (no fastmath), so results are bit-identical to it.
 @numba.njit(cache=True, nogil=True)
-def _limit_sweeps(v, joint, sign, mask, target, cols, iterations, tol, max_impulse):  # pragma: no cover (compiled)
-    """Projected Gauss-Seidel on the limit rows (module docstring), arm by arm; ``v (5, k)`` updated in place.
+def _sweep_arm(v, joint, sign, active, target, cols, acc, iterations, tol, max_impulse):  # pragma: no cover
+    """Projected Gauss-Seidel on one arm's limit rows (module docstring); its velocities ``v (5,)`` updated in place.
 
     Row ``r`` (PyBullet's order) acts on joint ``joint[r]`` with ``sign[r]`` (+1 lower, -1 upper limit) where
-    ``mask[r, a]``, asking ``sign * v_j >= target[r, a]``; ``cols[j]`` is column ``j`` of ``M^-1`` (5 x k).
+    ``active[r]``, asking ``sign * v_j >= target[r]``; ``cols[j]`` is column ``j`` of ``M^-1`` (5,);
+    ``acc`` is scratch space of at least ``len(joint)`` entries (the accumulated impulses).
     """
-    n_rows, k = joint.shape[0], v.shape[1]
-    acc = np.zeros(n_rows)
-    for a in range(k):
-        acc[:] = 0.0
-        for it in range(iterations):
-            residual = 0.0
-            for step in range(n_rows):
-                r = step if it % 2 else n_rows - 1 - step
-                if not mask[r, a]:
-                    continue
-                j = joint[r]
-                c_jj = cols[j, j, a]
-                new = acc[r] + (target[r, a] - sign[r] * v[j, a]) / c_jj
-                new = min(max(new, 0.0), max_impulse) if new == new else new
-                d = new - acc[r]
-                acc[r] += d
-                sd = sign[r] * d
+    n_rows = joint.shape[0]
+    acc[:n_rows] = 0.0
+    for it in range(iterations):
+        residual = 0.0
+        for step in range(n_rows):
+            r = step if it % 2 else n_rows - 1 - step
+            if not active[r]:
+                continue
+            j = joint[r]
+            c_jj = cols[j, j]
+            new = acc[r] + (target[r] - sign[r] * v[j]) / c_jj
+            new = min(max(new, 0.0), max_impulse) if new == new else new
+            d = new - acc[r]
+            acc[r] += d
+            sd = sign[r] * d
+            for i in range(5):
+                v[i] += cols[j, i] * sd
+            change = d * c_jj
+            change = change * change
+            if change > residual or change != change:
+                residual = change
+        if not residual > tol:
+            break
+
+
+@numba.njit(cache=True, nogil=True)
+def _limit_sweeps(v, joint, sign, mask, target, cols, iterations, tol, max_impulse):  # pragma: no cover (compiled)
+    """:func:`_sweep_arm` on ``k`` arms: ``v (5, k)`` updated in place, ``mask, target (n_rows, k)``,
+    ``cols (5, 5, k)``."""
+    acc = np.zeros(joint.shape[0])
+    for a in range(v.shape[1]):
+        _sweep_arm(v[:, a], joint, sign, mask[:, a], target[:, a], cols[:, :, a], acc, iterations, tol, max_impulse)
+
+
+def _compiled_limit_step(free, columns, params: ReacherParams):
+    """One compiled control step with the joint limits: ``step(q, q_dot, tau, q_out, q_dot_out)`` on ``(5, B)``
+    rows (``tau`` clipped). Per arm and sub-step it does what :meth:`ArmBatch._chunk_step` does with NumPy:
+    the free velocities and ``M`` (``free``, the traced sub-step), the active limit rows in PyBullet's order,
+    ``M^-1``'s columns (``columns``) and the sweeps where a row is active, then ``q += dt v``."""
+    substeps, dt = params.substeps, float(params.physics_dt)
+    order = np.array(LIMIT_ROW_ORDER, dtype=np.int64)
+    lower, upper = reacher.JOINT_LOWER.astype(float), reacher.JOINT_UPPER.astype(float)
+    n_max = 2 * len(LIMIT_ROW_ORDER)
+    erp, deep, iterations, tol, cap = LIMIT_ERP, LIMIT_DEEP, LIMIT_ITERATIONS, LIMIT_RESIDUAL, LIMIT_MAX_IMPULSE
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def step(q, qd, tau, q_out, qd_out):  # pragma: no cover (compiled)
+        x, v, m, cols = np.empty(5), np.empty(5), np.empty(15), np.empty((5, 5))
+        row_j, row_s, row_t = np.empty(n_max, np.int64), np.empty(n_max), np.empty(n_max)
+        active, acc = np.ones(n_max, np.bool_), np.empty(n_max)
+        for b in range(q.shape[1]):
+            for i in range(5):
+                x[i], v[i] = q[i, b], qd[i, b]
+            for _ in range(substeps):
+                o = free(x[0], x[1], x[2], x[3], x[4], v[0], v[1], v[2], v[3], v[4],
+                         tau[0, b], tau[1, b], tau[2, b], tau[3, b], tau[4, b])
                 for i in range(5):
-                    v[i, a] += cols[j, i, a] * sd
-                change = d * c_jj
-                change = change * change
-                if change > residual or change != change:
-                    residual = change
-            if not residual > tol:
-                break
+                    v[i] = o[i]
+                for k in range(15):
+                    m[k] = o[5 + k]
+                n = 0
+                for j in order:
+                    for sign in (1.0, -1.0):
+                        p = x[j] - lower[j] if sign > 0 else upper[j] - x[j]
+                        if p <= 0:
+                            row_j[n], row_s[n] = j, sign
+                            row_t[n] = -erp * p / dt if p > -deep else 0.0
+                            n += 1
+                if n > 0:
+                    c = columns(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8], m[9], m[10], m[11], m[12],
+                                m[13], m[14])
+                    for k in range(25):
+                        cols[k // 5, k % 5] = c[k]
+                    _sweep_arm(v, row_j[:n], row_s[:n], active[:n], row_t[:n], cols, acc, iterations, tol, cap)
+                for i in range(5):
+                    x[i] = x[i] + dt * v[i]
+            for i in range(5):
+                q_out[i, b], qd_out[i, b] = x[i], v[i]
+    return step
+
+
+def _columns_fn(tape, rows):
+    """Traced: all five columns of ``M^-1`` (25 rows, column by column) from the upper triangle of ``M``."""
+    return [x for j in range(N_JOINTS) for x in _column_fn(j)(tape, rows)]
+
+
+_KERNELS = {}
+
+
+def _kernel(key, make):
+    """A compiled kernel, built once per process (compiling takes seconds; generated code cannot use numba's cache)."""
+    if key not in _KERNELS:
+        _KERNELS[key] = make()
+    return _KERNELS[key]
 
 
 class ArmBatch:
     """``B`` reacher arms stepped at once; see the module docstring for the model and the integrator.
 
-    The algorithms are traced once per parameter set into NumPy programs (``_Program``) that replay the
-    arithmetic on whole batches; ``chunk`` arms at a time keep the working set in cache. ``threads > 1``
-    steps the chunks in Python threads (NumPy releases the GIL inside ufuncs; results are identical; no
-    gain was measured on the 2 shared, loaded cores, hence the default 1).
+    The algorithms are traced once per parameter set into programs (``_Program``); ``backend`` runs them
+    compiled (``"compiled"``, the default; the first arm of a process compiles for a few seconds) or as
+    the NumPy replay (``"numpy"``, the reference), with bit-identical results. ``chunk`` arms at a time
+    keep the working set in cache. ``threads > 1`` steps the chunks in Python threads (both backends
+    release the GIL; results are identical; no gain was measured on the 2 shared, loaded cores, hence the
+    default 1).
     """
 
-    def __init__(self, params: ReacherParams = ReacherParams(), chunk: int = 8192, threads: int = 1):
+    def __init__(self, params: ReacherParams = ReacherParams(), chunk: int = 8192, threads: int = 1,
+                 backend: str = "compiled"):
         if not isinstance(params, ReacherParams):
             raise TypeError(f"params must be a ReacherParams, got {type(params).__name__}")
         for name, v in (("chunk", chunk), ("threads", threads)):
             if not (isinstance(v, (int, np.integer)) and v >= 1):
                 raise ValueError(f"{name} must be an int >= 1, got {v!r}")
-        self.params, self.chunk, self.threads = params, int(chunk), int(threads)
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+        self.params, self.chunk, self.threads, self.backend = params, int(chunk), int(threads), backend
         self._pool = None
         self._lower = reacher.JOINT_LOWER[:, None]
         self._upper = reacher.JOINT_UPPER[:, None]
@@ -602,6 +754,14 @@ class ArmBatch:
         else:
             self._steps = _program((params, params.substeps, False),
                                    lambda: (_substeps_fn(params, params.substeps, False), 15))
+        if backend == "compiled":
+            self._kinematics_kernel = _compiled(_program("kinematics", lambda: (_kinematics_fn, 5)), "kinematics").batch
+            if params.joint_limits:
+                columns = _program("columns", lambda: (_columns_fn, 15))
+                self._step_kernel = _kernel(("limit_step", params), lambda: _compiled_limit_step(
+                    _compiled(self._free, "free").free, _compiled(columns, "columns").columns, params))
+            else:
+                self._step_kernel = _compiled(self._steps, "steps").batch
 
     # -- joint-space quantities at the API shape (B, 5) -----------------------------------------------------
     def _mass_bias(self, q, q_dot):
@@ -660,6 +820,14 @@ class ArmBatch:
         v[:, arms] = v_arms
 
     def _chunk_step(self, q, qd, tau):
+        if self.backend == "compiled":
+            if not self.params.joint_limits:
+                out = np.empty((2 * N_JOINTS, q.shape[1]))
+                self._step_kernel(np.concatenate([q, qd, tau]), out)
+                return out[:N_JOINTS], out[N_JOINTS:]
+            qn, vn = np.empty_like(q), np.empty_like(qd)
+            self._step_kernel(q, qd, tau, qn, vn)
+            return qn, vn
         if not self.params.joint_limits:
             out = self._steps(list(q) + list(qd) + list(tau))
             return np.array(out[:5]), np.array(out[5:])
@@ -761,9 +929,15 @@ def rollout(policy_fn: Callable[[np.ndarray], np.ndarray], q0, q_dot0, goal, ste
     actions = np.empty((steps if trajectories else min(steps, 1), N_JOINTS, B))
     rewards = np.empty((steps, B))
 
+    kin_rows = np.empty((13, B)) if arm.backend == "compiled" else None
+
     def record(t, q, qd):
         f = frames[t if trajectories else t % 2]
-        out = kin(list(q))
+        if kin_rows is None:
+            out = kin(list(q))
+        else:
+            arm._kinematics_kernel(q, kin_rows)
+            out = kin_rows
         f[0:10] = out[:10]
         f[10:13] = goal_rows
         f[13:18] = qd

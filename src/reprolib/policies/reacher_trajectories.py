@@ -15,7 +15,8 @@ with ``sigma0 = 1`` and the FULL covariance (pycma defaults: the protocol's anch
 cartpole stage's budget (population 32, at most 100 generations = 3 200 rollouts; a cap, pycma may
 stop earlier). Objective: the reacher cost over the horizon, ``-sum_t r_t`` with ``r_t = -||tip -
 goal|| - 0.01 ||a_t||^2`` (the env's reward), evaluated by the batched arm
-(:func:`reprolib.envs.arm_dynamics.rollout`, one rollout per generation for all runs in lockstep).
+(:func:`reprolib.envs.arm_dynamics.rollout`, one rollout per generation for all runs in lockstep; runs in
+equal chunks over the workers, :func:`balanced_chunks`, each search on one BLAS thread).
 A rollout cannot fail on this arm (torques are clipped, the joints damped), so the cartpole's
 lost-step penalty has nothing to act on; a non-finite cost (none observed) would be replaced by
 ``UNSTABLE_COST``.
@@ -26,8 +27,8 @@ start and then their 15 parameters from their own seed.
 
 Ground truth and stability (:func:`generate_dataset`): trajectories are drawn in rounds; each draw is
 re-rolled for ``STABILITY_STEPS`` control steps (50 s) in the batched model, and the ones stable there
-are re-simulated in PyBullet (:class:`~reprolib.envs.reacher.ReacherSim`, the ground truth) for the same
-50 s; a trajectory is kept if it is stable in PyBullet. Rule (:func:`is_settled`): every state finite
+are re-simulated in PyBullet (:class:`~reprolib.envs.reacher.ReacherSim`, the ground truth; spread over the
+workers, :func:`pybullet_rollouts`) for the same 50 s; a trajectory is kept if it is stable in PyBullet. Rule (:func:`is_settled`): every state finite
 and, over the last 10 % of the re-roll, the speed ``||q_dot||`` of the four joints that move the
 fingertip (``SETTLE_JOINTS``: shoulder pan and lift, upper-arm roll, elbow) never exceeds 5 % of its
 peak -- the cartpole's relative rule applied to ``q_dot`` (the arm has no gravity: every ``q`` with
@@ -52,6 +53,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from ..envs import arm_dynamics
@@ -206,10 +208,45 @@ def search_nn_policies(policy: str, depth: int, seeds, popsize: int = DEFAULT_PO
         c = -out.returns
         return np.where(np.isfinite(c), c, UNSTABLE_COST)
 
-    run_lockstep(runs, cost)
+    # pycma's eigendecomposition of the 116-290-dimensional covariance runs on OpenBLAS's threads by default;
+    # with one search per core (the stage's two workers) those threads oversubscribe the CPUs: on the 2 cores,
+    # beside another two-process job, a 146-dim eigh took 280 ms instead of 2 ms on one thread, and 4 generations
+    # of 50 depth-1 searches 61 s instead of 15 s (measured). One BLAS thread per search.
+    with threadpool_limits(limits=1, user_api="blas"):
+        run_lockstep(runs, cost)
     if not runs:
         return np.empty((0, P)), np.empty((0, START_DIM)), np.empty(0)
     return np.stack([r.theta for r in runs]), np.stack([r.start for r in runs]), np.array([r.cost for r in runs])
+
+
+def balanced_chunks(n: int, chunk_size: int, n_workers: int) -> list[slice]:
+    """Slices splitting ``n`` draws into equal chunks of at most ``chunk_size``, their number a multiple of
+    ``n_workers`` (so that no worker idles through a last, lone chunk: 151 draws, 50, 2 workers -> 4 x 38)."""
+    for name, v in (("chunk_size", chunk_size), ("n_workers", n_workers)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+    if n <= 0:
+        return []
+    n_chunks = n_workers * -(-n // (n_workers * chunk_size))
+    size = -(-n // n_chunks)
+    return [slice(i, min(i + size, n)) for i in range(0, n, size)]
+
+
+def _pybullet_chunk(policy_depth: tuple, theta, starts, steps: int, params: ReacherParams):
+    return pybullet_rollout(*policy_depth, theta, starts, steps, params)
+
+
+def pybullet_rollouts(policy: str, depth: int, theta, starts, steps: int, params: ReacherParams = ReacherParams(),
+                      n_workers: int = 1, progress: bool = False):
+    """:func:`pybullet_rollout` spread over ``n_workers`` processes, the same arrays: a trajectory does not
+    depend on the ones simulated before it in the same PyBullet client (tested)."""
+    theta, starts = np.atleast_2d(np.asarray(theta, dtype=float)), np.asarray(starts, dtype=float)
+    if n_workers == 1 or len(theta) < 2:
+        return pybullet_rollout(policy, depth, theta, starts, steps, params, progress)
+    chunks = [((policy, depth), theta[sl], starts[sl], steps, params)
+              for sl in balanced_chunks(len(theta), len(theta), n_workers)]
+    parts = run_chunks(_pybullet_chunk, chunks, n_workers, f"PyBullet {policy}", progress)
+    return tuple(np.concatenate(arrays) for arrays in zip(*parts))
 
 
 def _search_chunk(policy_depth: tuple, seeds: list, search: dict):
@@ -222,8 +259,9 @@ def draw_policies(policy: str, depth: int, n: int, seed: int, chunk_size: int = 
     """``theta (n, P)`` and ``starts (n, 13)`` of ``n`` draws; draw k uses ``run_seeds(seed, n)[k]``.
 
     PID: the start, then the 15 parameters, from the draw's seed. NN: one CMA-ES run per draw
-    (:func:`search_nn_policies`, ``search`` its settings), ``chunk_size`` runs in lockstep per chunk,
-    chunks spread over ``n_workers`` processes (the result does not depend on either).
+    (:func:`search_nn_policies`, ``search`` its settings), at most ``chunk_size`` runs in lockstep per
+    chunk (:func:`balanced_chunks`), chunks spread over ``n_workers`` processes (the result does not depend
+    on either).
     """
     _check_policy(policy, depth)
     seeds = run_seeds(seed, n)
@@ -234,9 +272,7 @@ def draw_policies(policy: str, depth: int, n: int, seed: int, chunk_size: int = 
         starts = np.array([sample_starts(r, 1)[0] for r in rngs]).reshape(n, START_DIM)
         theta = np.array([sample_pid_params(r, 1)[0] for r in rngs]).reshape(n, PID_PARAMS)
         return theta, starts
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ValueError(f"chunk_size must be an int >= 1, got {chunk_size!r}")
-    chunks = [((policy, depth), seeds[i:i + chunk_size], search) for i in range(0, n, chunk_size)]
+    chunks = [((policy, depth), seeds[sl], search) for sl in balanced_chunks(n, chunk_size, n_workers)]
     parts = run_chunks(_search_chunk, chunks, n_workers, f"CMA-ES {policy} depth {depth}", progress)
     if not parts:
         return np.empty((0, policy_n_params(policy, depth))), np.empty((0, START_DIM))
@@ -270,8 +306,8 @@ def generate_dataset(policy: str, depth: int, n: int, seed: int, horizon: int = 
         long = batched_rollout(policy, depth, theta, starts, STABILITY_STEPS, params)
         candidates = np.nonzero(is_settled(long.q_dot))[0]
         t1 = time.perf_counter()
-        q, qd, obs, actions, rewards = pybullet_rollout(policy, depth, theta[candidates], starts[candidates],
-                                                        STABILITY_STEPS, params, progress)
+        q, qd, obs, actions, rewards = pybullet_rollouts(policy, depth, theta[candidates], starts[candidates],
+                                                         STABILITY_STEPS, params, n_workers, progress)
         stable = is_settled(qd)
         record["search_s"] += t1 - t0
         record["pybullet_s"] += time.perf_counter() - t1
