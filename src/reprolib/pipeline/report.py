@@ -15,6 +15,7 @@ claims.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pandas as pd
@@ -59,6 +60,18 @@ RUN_ALIASES = {"car_scratch": "car_straight", "ship_scratch": "ship_straight", "
 RATIO_RUNS = {"ship_over_car_episodes_to_converge": ("ship_straight", "car_straight"),
               "car_over_ship_time_to_master": ("car_straight", "ship_straight"),
               "car_curved_over_straight_episodes": ("car_curved", "car_straight")}
+#: R3 figures that show ONE seed of one run (their captions say which and why) -> that run of the diagnosis table;
+#: a ``_lr1e4`` figure reads the same run under the declared actor-lr profile
+FIGURE_RUNS = {"r3_fig22_car_learning_progress": "car_straight", "r3_fig23_car_straight_performance": "car_straight",
+               "r3_fig25_car_curved_performance": "car_curved", "r3_fig27_ship_straight_performance": "ship_straight",
+               "r3_fig28_ship_curved_performance": "ship_curved",
+               "r3_fig30_ship_straight_1s_performance": "ship_straight_1s",
+               "r3_fig32_zero_shot_transfer": "ship_straight", "r3_fig33_finetuned_performance": "car_finetune",
+               "r3_fig34_steering_penalty_car": "car_straight_beta01",
+               "r3_fig35_penalty_circling_ship": "ship_curved_beta04",
+               "r3_fig35_penalty_circling_ship_per_s": "ship_curved_beta04_per_s",
+               "r3_sec5_2_ship_narrow_gaussian_performance": "ship_straight_narrow"}
+LR_SUFFIX, LR_PROFILE = "_lr1e4", "actor_lr_1e-4"
 MAX_INLINE_ROWS = 30
 
 PREAMBLE = """# Reproduction report
@@ -138,6 +151,26 @@ def run_flags(claim, flagged: dict[str, list[str]]) -> str:
         if runs:
             hits += flagged[max(runs, key=len)]
     return "; ".join(dict.fromkeys(hits))
+
+
+def figure_run_flags(root: Path, stem: str, caption: str) -> str:
+    """For a one-seed R3 figure (:data:`FIGURE_RUNS`): the flags of the run it shows, the seed the caption names
+    marked, so that a reader sees whether the seed drawn collapsed ("" for other figures)."""
+    base, profile = (stem[:-len(LR_SUFFIX)], LR_PROFILE) if stem.endswith(LR_SUFFIX) else (stem, "table1")
+    if base not in FIGURE_RUNS:
+        return ""
+    run = FIGURE_RUNS[base]
+    flags = flagged_runs(root, profile).get(run)
+    if flags is None:
+        return ""
+    shown = re.search(r"seed \(?(\d+)", caption)
+    seed = shown.group(1) if shown else None
+    marked = [f"{f} (the seed shown)" if f.startswith(f"{run} seed {seed}:") else f for f in flags]
+    line = (f" Runs of {run} flagged in `{RUN_DIAGNOSIS}`: {'; '.join(marked)}." if marked
+            else f" No run of {run} is flagged in `{RUN_DIAGNOSIS}`.")
+    if seed is not None and marked == flags and flags:
+        line += f" The seed shown ({seed}) is not flagged."
+    return line
 
 
 def verdict_counts(claims: pd.DataFrame) -> pd.DataFrame:
@@ -313,8 +346,9 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
         out += ["", _caption(ours) + claims_line, ""]
     out += ["## Figures", ""]
     for fig in sorted((root / FIGURES).glob(f"{prefix}_*.png")):
-        claims_line = _supports(supports, "figure", fig.stem)
-        out += [f"### {fig.stem}", "", f"![{fig.stem}](figures/{fig.name})", "", _caption(fig) + claims_line, ""]
+        caption = _caption(fig)
+        claims_line = figure_run_flags(root, fig.stem, caption) + _supports(supports, "figure", fig.stem)
+        out += [f"### {fig.stem}", "", f"![{fig.stem}](figures/{fig.name})", "", caption + claims_line, ""]
     return "\n".join(out).rstrip() + "\n"
 
 
