@@ -78,7 +78,7 @@ r1_60_reacher_trajectories:
 
 r1_65_reacher_models:
   seed: 0
-  n_seeds: 3
+  n_seeds: 5               # >= 5 where a verdict reads a CI (issue 10); the one-step rows spread over orders of magnitude
   trajectory_epochs: 30    # the cartpole stage's (r1/30)
   one_step_epochs: 60
   n_boot: 10000
