@@ -362,6 +362,8 @@ stages:
     - reports/tables/r1_reacher_error_by_block.md: {cache: false}
     - reports/tables/r1_reacher_variants.csv: {cache: false}
     - reports/tables/r1_reacher_variants.md: {cache: false}
+    - reports/tables/r1_reacher_one_step_seeds.csv: {cache: false}
+    - reports/tables/r1_reacher_one_step_seeds.md: {cache: false}
     - reports/figures/r1_fig12_model_comparison_reacher.png: {cache: false}
     - reports/figures/r1_fig13_depth_test_reacher.png: {cache: false}
     - reports/figures/r1_fig14_depth_train_reacher.png: {cache: false}
@@ -1558,6 +1560,7 @@ stages:
     - reports/tables/r1_reacher_distance_from_origin.csv
     - reports/tables/r1_reacher_error_by_block.csv
     - reports/tables/r1_reacher_variants.csv
+    - reports/tables/r1_reacher_one_step_seeds.csv
     - reports/figures/r1_fig12_model_comparison_reacher.png
     - reports/figures/r1_fig13_depth_test_reacher.png
     - reports/figures/r1_fig14_depth_train_reacher.png

@@ -171,6 +171,23 @@ def test_variant_table_has_one_row_per_reading_and_the_first_is_the_protocol():
         models.variant_table(primary)          # a missing variant metric is an error, not a blank
 
 
+def test_one_step_seeds_lists_every_seed_of_the_one_step_rows():
+    study, _ = _synthetic_study(n_seeds=3)
+    table = models.one_step_seeds(study)
+    protocol, lineage = (table[table.reading == models.READINGS[v]] for v in ("", models.LINEAGE_STATE))
+    assert len(protocol) == 2 * 2 * 3 and len(lineage) == 1 * 2 * 3           # rollouts x splits x seeds
+    assert set(lineage.rollout) == {"open loop"} and set(protocol.rollout) == {"open loop", "closed loop"}
+    for frame, curves in ((protocol, study["curves"]), (lineage, study["lineage_curves"])):
+        key = ("one_step_open_loop", models.NN_TABLE4, "test")
+        rows = frame[(frame.rollout == "open loop") & (frame.split == "test")]
+        assert rows.seed.tolist() == study["seeds"]
+        np.testing.assert_allclose(rows.mse, [np.sum(r["mse_t"]) for r in curves[key]], rtol=1e-12)
+    # Table 4's one-step row is the mean of these per-seed sums
+    primary = models.metrics(study, models.tables(study, models.ReacherModelsParams(n_seeds=3, n_boot=50)))
+    rows = protocol[(protocol.rollout == "open loop") & (protocol.split == "test")]
+    assert primary["mse_test_one_step_reacher"] == pytest.approx(rows.mse.mean(), rel=1e-12)
+
+
 def test_one_step_study_without_a_policy_rolls_open_loop_only():
     from reprolib.experiments.r1_cartpole_models import one_step_study
 

@@ -234,6 +234,23 @@ def variant_table(all_metrics: dict) -> pd.DataFrame:
                          for variant, label in READINGS.items()])
 
 
+def one_step_seeds(study: dict) -> pd.DataFrame:
+    """The one-step model's eq. 21 error (summed over the 250 steps) per model seed, rollout and split, under R1's
+    protocol (open and closed loop) and ``lineage_state`` (its model trained on the 15 components, open loop): the
+    spread behind Table 4's one-step means (one seed can diverge)."""
+    readings = {"": (study, ("one_step_open_loop", "one_step_closed_loop")),
+                LINEAGE_STATE: (lineage_state_study(study), ("one_step_open_loop",))}
+    rows = []
+    for variant, (reading, rollouts) in readings.items():
+        for (model, name, split), runs in reading["curves"].items():
+            if model not in rollouts or name != NN_TABLE4:
+                continue
+            for seed, run in zip(study["seeds"], runs):
+                rows.append({"reading": READINGS[variant], "rollout": model.removeprefix("one_step_").replace("_", " "),
+                             "split": split, "seed": seed, "mse": float(np.sum(run["mse_t"]))})
+    return pd.DataFrame(rows)
+
+
 def metrics(study: dict, tabs: dict) -> dict:
     """Headline numbers for the claims (names used by data/claims/registry.csv)."""
     import scipy.stats  # here, not at the top: ~0.5 s that the executor's workers, which never call it, skip
