@@ -199,31 +199,33 @@ def test_r3_claims_name_the_flagged_runs_they_rest_on(tmp_path):
 
 
 def test_one_seed_r3_figures_say_whether_the_seed_shown_is_flagged(tmp_path):
-    from reprolib.pipeline.report import figure_run_flags
+    from reprolib.pipeline.report import figure_run_flags, flagged_runs_by_profile
 
     (tmp_path / "reports/tables").mkdir(parents=True)
     (tmp_path / "reports/tables/r3_a3c_run_diagnosis.csv").write_text(
         "profile,run,seed,episodes,plateau,reaches_level,collapsed\n"
         "table1,car_straight,0,600,0.06,False,True\ntable1,car_straight,1,600,0.6,False,False\n"
         "table1,car_straight,2,600,0.06,False,True\nactor_lr_1e-4,car_straight,1,600,0.96,True,False\n")
-    line = figure_run_flags(tmp_path, "r3_fig22_car_learning_progress", "... seed 2: median plateau of 3 runs (0.06).")
+    flagged = flagged_runs_by_profile(tmp_path)
+    line = figure_run_flags(flagged, "r3_fig22_car_learning_progress", "... seed 2: median plateau of 3 runs (0.06).")
     assert line == (" Runs of car_straight flagged in `r3_a3c_run_diagnosis`: car_straight seed 0: collapsed and did "
                     "not reach 0.8; car_straight seed 1: did not reach 0.8; car_straight seed 2: collapsed and did not "
                     "reach 0.8 (the seed shown).")
-    assert figure_run_flags(tmp_path, "r3_fig22_car_learning_progress_lr1e4", "seed 1: ...") == (
+    assert figure_run_flags(flagged, "r3_fig22_car_learning_progress_lr1e4", "seed 1: ...") == (
         " No run of car_straight is flagged in `r3_a3c_run_diagnosis`.")              # the declared profile's runs
-    assert figure_run_flags(tmp_path, "r3_fig23_car_straight_performance", "seed 1: median") == (
+    assert figure_run_flags(flagged, "r3_fig23_car_straight_performance", "seed 1: median") == (
         " Runs of car_straight flagged in `r3_a3c_run_diagnosis`: car_straight seed 0: collapsed and did not reach "
         "0.8; car_straight seed 1: did not reach 0.8 (the seed shown); car_straight seed 2: collapsed and did not "
         "reach 0.8.")
     (tmp_path / "reports/tables/r3_a3c_run_diagnosis.csv").write_text(
         "profile,run,seed,episodes,plateau,reaches_level,collapsed\n"
         "table1,car_straight,0,600,0.06,False,True\ntable1,car_straight,1,600,0.9,True,False\n")
-    assert figure_run_flags(tmp_path, "r3_fig22_car_learning_progress", "first seed (1: every seed ...)") == (
+    flagged = flagged_runs_by_profile(tmp_path)
+    assert figure_run_flags(flagged, "r3_fig22_car_learning_progress", "first seed (1: every seed ...)") == (
         " Runs of car_straight flagged in `r3_a3c_run_diagnosis`: car_straight seed 0: collapsed and did not reach "
         "0.8. The seed shown (1) is not flagged.")
-    assert figure_run_flags(tmp_path, "r3_fig21_car_straight_training", "") == ""     # shows every seed already
-    assert figure_run_flags(tmp_path, "r3_fig25_car_curved_performance", "seed 0") == ""   # run not in the table
+    assert figure_run_flags(flagged, "r3_fig21_car_straight_training", "") == ""     # shows every seed already
+    assert figure_run_flags(flagged, "r3_fig25_car_curved_performance", "seed 0") == ""   # run not in the table
 
 
 def test_declared_variant_verdicts_use_the_same_rule_on_the_variant_stage(metrics_dir):

@@ -153,14 +153,20 @@ def run_flags(claim, flagged: dict[str, list[str]]) -> str:
     return "; ".join(dict.fromkeys(hits))
 
 
-def figure_run_flags(root: Path, stem: str, caption: str) -> str:
-    """For a one-seed R3 figure (:data:`FIGURE_RUNS`): the flags of the run it shows, the seed the caption names
-    marked, so that a reader sees whether the seed drawn collapsed ("" for other figures)."""
+def flagged_runs_by_profile(root: Path) -> dict[str, dict[str, list[str]]]:
+    """:func:`flagged_runs` of Table 1's profile and of the declared actor-lr profile, read once per report."""
+    return {profile: flagged_runs(root, profile) for profile in ("table1", LR_PROFILE)}
+
+
+def figure_run_flags(flagged: dict[str, dict[str, list[str]]], stem: str, caption: str) -> str:
+    """For a one-seed R3 figure (:data:`FIGURE_RUNS`): the flags of the run it shows (``flagged`` from
+    :func:`flagged_runs_by_profile`), the seed the caption names marked, so that a reader sees whether the
+    seed drawn collapsed ("" for other figures)."""
     base, profile = (stem[:-len(LR_SUFFIX)], LR_PROFILE) if stem.endswith(LR_SUFFIX) else (stem, "table1")
     if base not in FIGURE_RUNS:
         return ""
     run = FIGURE_RUNS[base]
-    flags = flagged_runs(root, profile).get(run)
+    flags = flagged[profile].get(run)
     if flags is None:
         return ""
     shown = re.search(r"seed \(?(\d+)", caption)
@@ -345,9 +351,11 @@ def report_page(root: Path, prefix: str, claims: pd.DataFrame, beyond: pd.DataFr
             out.append(_md(table))
         out += ["", _caption(ours) + claims_line, ""]
     out += ["## Figures", ""]
+    flagged = flagged_runs_by_profile(root) if prefix == "r3" else {}
     for fig in sorted((root / FIGURES).glob(f"{prefix}_*.png")):
         caption = _caption(fig)
-        claims_line = figure_run_flags(root, fig.stem, caption) + _supports(supports, "figure", fig.stem)
+        runs_line = figure_run_flags(flagged, fig.stem, caption) if flagged else ""
+        claims_line = runs_line + _supports(supports, "figure", fig.stem)
         out += [f"### {fig.stem}", "", f"![{fig.stem}](figures/{fig.name})", "", caption + claims_line, ""]
     return "\n".join(out).rstrip() + "\n"
 
