@@ -453,6 +453,8 @@ stages:
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/seeds.py
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     - data/r2/lane_runs
@@ -546,6 +548,8 @@ stages:
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/seeds.py
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     - data/r2/lane_runs
@@ -616,6 +620,8 @@ stages:
     - src/reprolib/pipeline/paper_values.py
     - src/reprolib/pipeline/params.py
     - src/reprolib/pipeline/provenance.py
+    - src/reprolib/plotting/__init__.py
+    - src/reprolib/plotting/seeds.py
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     - data/r2/lane_runs
@@ -796,6 +802,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py
@@ -849,6 +856,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py
@@ -910,6 +918,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py
@@ -969,6 +978,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py
@@ -1024,6 +1034,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py
@@ -1072,6 +1083,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py
@@ -1118,6 +1130,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py
@@ -1171,6 +1184,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py
@@ -1232,6 +1246,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py
@@ -1291,6 +1306,7 @@ stages:
     - src/reprolib/pipeline/provenance.py
     - src/reprolib/plotting/__init__.py
     - src/reprolib/plotting/r3.py
+    - src/reprolib/plotting/seeds.py
     - src/reprolib/rl/__init__.py
     - src/reprolib/rl/a3c.py
     - src/reprolib/rl/diagnostics.py

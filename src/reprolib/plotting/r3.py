@@ -2,39 +2,17 @@
 matplotlib with labelled axes and units."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 
 from reprolib.experiments.r3_path_following import moving_average
+from reprolib.plotting.seeds import representative_seed  # noqa: F401  (re-exported: the R3 notebooks call it here)
 
 KM_ABOVE_M = 2000.0        # a track extent (m) above which track panels are drawn in km
 MARGIN_SHARE = 0.10        # margin of a zoomed track window: this share of the axis' span ...
 MARGIN_MIN_SHARE = 0.02    # ... at least this share of the track's extent ...
 MARGIN_MIN = 1.0           # ... and at least this (in the data's unit, m)
 MAX_EQUAL_RATIO = 4.0      # equal aspect only for windows between 1:4 and 4:1
-
-
-def representative_seed(plateaus: dict[int, float]) -> tuple[int, str]:
-    """The seed whose plateau is the median of ``plateaus`` (``seed -> plateau``; for an even count the
-    lower-middle one; of several seeds with that plateau the smallest), and a short reason for a caption,
-    e.g. ``"seed 2: median plateau of 3 runs (0.91)"``. NaN plateaus are not candidates."""
-    finite = {int(s): float(v) for s, v in plateaus.items() if not math.isnan(float(v))}
-    if not finite:
-        raise ValueError("representative_seed needs at least one finite plateau")
-    n = len(finite)
-    value = sorted(finite.values())[(n - 1) // 2]
-    seed = min(s for s, v in finite.items() if v == value)
-    if n == 1:
-        what = "the only run"
-    elif n % 2:
-        what = f"median plateau of {n} runs"
-    else:
-        what = f"lower-middle (median) plateau of {n} runs"
-    dropped = len(plateaus) - n
-    extra = f", {dropped} without a plateau" if dropped else ""
-    return seed, f"seed {seed}: {what} ({value:.2f}{extra})"
 
 
 def training_curves(ax, curves, window: int = 50, title: str = ""):
