@@ -302,6 +302,53 @@ stages:
     - reports/metrics/r1_60_reacher_trajectories_timing.json: {cache: false}
     metrics:
     - reports/metrics/r1_60_reacher_trajectories_headline.json: {cache: false}
+  r1_62_reacher_search_budget:
+    cmd: python -m reprolib.pipeline.run_notebook notebooks/r1/62_reacher_search_budget.ipynb
+    deps:
+    - notebooks/r1/62_reacher_search_budget.ipynb
+    - src/reprolib/__init__.py
+    - src/reprolib/envs/__init__.py
+    - src/reprolib/envs/arm_dynamics.py
+    - src/reprolib/envs/assets/reacher3d.urdf
+    - src/reprolib/envs/bullet.py
+    - src/reprolib/envs/cartpole.py
+    - src/reprolib/envs/reacher.py
+    - src/reprolib/envs/registry.py
+    - src/reprolib/experiments/__init__.py
+    - src/reprolib/experiments/r1_reacher_search_budget.py
+    - src/reprolib/experiments/r1_reacher_trajectories.py
+    - src/reprolib/pipeline/__init__.py
+    - src/reprolib/pipeline/artifacts.py
+    - src/reprolib/pipeline/atomic.py
+    - src/reprolib/pipeline/executor.py
+    - src/reprolib/pipeline/npz.py
+    - src/reprolib/pipeline/paper_values.py
+    - src/reprolib/pipeline/params.py
+    - src/reprolib/pipeline/provenance.py
+    - src/reprolib/policies/__init__.py
+    - src/reprolib/policies/cmaes.py
+    - src/reprolib/policies/lqr.py
+    - src/reprolib/policies/nn.py
+    - src/reprolib/policies/pid.py
+    - src/reprolib/policies/reacher_trajectories.py
+    - src/reprolib/policies/trajectories.py
+    - data/paper_values
+    - src/reprolib/pipeline/run_notebook.py
+    - reports/tables/r1_reacher_trajectory_datasets.csv
+    - reports/tables/r1_reacher_trajectory_datasets_timing.csv
+    params:
+    - r1_62_reacher_search_budget
+    outs:
+    - data/r1/reacher_trajectories_lowered_budget
+    - reports/tables/r1_reacher_search_budget.csv: {cache: false}
+    - reports/tables/r1_reacher_search_budget.md: {cache: false}
+    - reports/tables/r1_reacher_search_budget_timing.csv: {cache: false}
+    - reports/tables/r1_reacher_search_budget_timing.md: {cache: false}
+    - reports/figures/r1_reacher_search_budget.png: {cache: false}
+    - reports/metrics/r1_62_reacher_search_budget.json: {cache: false}
+    - reports/metrics/r1_62_reacher_search_budget_timing.json: {cache: false}
+    metrics:
+    - reports/metrics/r1_62_reacher_search_budget_headline.json: {cache: false}
   r1_65_reacher_models:
     cmd: python -m reprolib.pipeline.run_notebook notebooks/r1/65_reacher_models.ipynb
     deps:
@@ -1570,6 +1617,12 @@ stages:
     - reports/metrics/r1_60_reacher_trajectories.json
     - reports/metrics/r1_60_reacher_trajectories_headline.json
     - reports/metrics/r1_60_reacher_trajectories_timing.json
+    - reports/tables/r1_reacher_search_budget.csv
+    - reports/tables/r1_reacher_search_budget_timing.csv
+    - reports/figures/r1_reacher_search_budget.png
+    - reports/metrics/r1_62_reacher_search_budget.json
+    - reports/metrics/r1_62_reacher_search_budget_headline.json
+    - reports/metrics/r1_62_reacher_search_budget_timing.json
     - reports/tables/r1_table4_model_comparison_reacher.csv
     - reports/tables/r1_table5_depth_reacher.csv
     - reports/tables/r1_table6_no_policy_reacher.csv

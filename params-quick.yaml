@@ -44,6 +44,11 @@ r1_60_reacher_trajectories:
   max_iter: 4
   chunk_size: 2      # two CMA-ES chunks per dataset: executor tasks (tests/test_quick_pipeline.py reruns it on ray)
 
+r1_62_reacher_search_budget:
+  n_train: 3
+  n_test: 3
+  max_iter: 2
+
 r1_65_reacher_models:
   n_seeds: 1
   trajectory_epochs: 3

@@ -76,6 +76,15 @@ r1_60_reacher_trajectories:
   n_workers: 2
   extra_classes: true      # declared extra rows: pid_cos_q (the lineage's quirk), nn5_d1 (five outputs)
 
+r1_62_reacher_search_budget:
+  seed: 0                  # r1/60's (checked: the same draws)
+  n_train: 100             # r1/60's (checked)
+  n_test: 100
+  popsize: 32              # the lowered budget: half r1/60's generations (32 x 50 = 1600 rollouts per policy)
+  max_iter: 50
+  chunk_size: 50
+  n_workers: 2
+
 r1_65_reacher_models:
   seed: 0
   n_seeds: 5               # >= 5 where a verdict reads a CI (issue 10); the one-step rows spread over orders of magnitude

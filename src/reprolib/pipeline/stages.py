@@ -149,6 +149,17 @@ _PRIMARY: tuple[Stage, ...] = (
         figures=("r1_reacher_trajectory_datasets",),
     ),
     Stage(
+        "r1_62_reacher_search_budget",
+        notebook="notebooks/r1/62_reacher_search_budget.ipynb",
+        inputs=("reports/tables/r1_reacher_trajectory_datasets.csv",
+                "reports/tables/r1_reacher_trajectory_datasets_timing.csv"),
+        data=("data/r1/reacher_trajectories_lowered_budget",),
+        tables=("r1_reacher_search_budget",),
+        timing_tables=("r1_reacher_search_budget_timing",),
+        figures=("r1_reacher_search_budget",),
+        timed=True,
+    ),
+    Stage(
         "r1_65_reacher_models",
         notebook="notebooks/r1/65_reacher_models.ipynb",
         inputs=("data/r1/reacher_trajectories",),
