@@ -176,6 +176,17 @@ def test_build_report_reads_only_artifacts(tmp_path, root):
     assert (tmp_path / "reports/claims.csv").exists()
 
 
+def test_a_header_only_beyond_file_gives_an_empty_findings_table(tmp_path):
+    from reprolib.pipeline.report import evaluate_beyond
+
+    path = tmp_path / "beyond.csv"
+    path.write_text("id,report,finding,metric,results,rule,evidence\n")
+    table = evaluate_beyond(path, tmp_path)
+    assert table.empty and {"report", "our_value", "holds"} <= set(table.columns)
+    assert table[table.report == "R1"].empty                      # what report_page does with it
+    assert list(evaluate_beyond(tmp_path / "missing.csv", tmp_path).columns) == list(table.columns)
+
+
 def test_r3_claims_name_the_flagged_runs_they_rest_on(tmp_path):
     from reprolib.pipeline.report import flagged_runs, run_flags
 

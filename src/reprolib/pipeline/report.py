@@ -229,16 +229,18 @@ def _evidence_links(evidence: str) -> str:
 
 
 def evaluate_beyond(path: Path, metrics_dir: Path) -> pd.DataFrame:
-    """Findings beyond the reports, each with its rule evaluated like a claim's ("holds" or not)."""
+    """Findings beyond the reports, each with its rule evaluated like a claim's ("holds" or not); a missing or
+    header-only file gives an empty table with the same columns."""
+    columns = ["id", "report", "finding", "metric", "results", "rule", "evidence", "our_value", "holds"]
     if not path.exists():
-        return pd.DataFrame(columns=["id", "report", "finding", "metric", "results", "rule", "evidence", "holds"])
+        return pd.DataFrame(columns=columns)
     beyond = _read(path)
     words = {"reproduced": "holds", "not reproduced": "does not hold", "not yet run": "not yet run"}
     out = []
     for _, row in beyond.assign(partly_rule="").iterrows():
         v, ours = verdict(row, metrics_dir)
         out.append({**row.drop("partly_rule").to_dict(), "our_value": _short(ours), "holds": words[v]})
-    return pd.DataFrame(out)
+    return pd.DataFrame(out, columns=list(dict.fromkeys([*beyond.columns, *columns])))
 
 
 def summary_figure(counts: pd.DataFrame, path: Path) -> Path:
