@@ -335,7 +335,6 @@ stages:
     - data/paper_values
     - src/reprolib/pipeline/run_notebook.py
     - reports/tables/r1_reacher_trajectory_datasets.csv
-    - reports/tables/r1_reacher_trajectory_datasets_timing.csv
     params:
     - r1_62_reacher_search_budget
     outs:

@@ -49,11 +49,11 @@ def test_primary_run_reads_r1_60s_parameters_from_its_provenance(tmp_path):
     tables = tmp_path / "reports" / "tables"
     tables.mkdir(parents=True)
     _table([0.5] * 8, [200] * 8, [100.0] * 8).to_csv(tables / "r1_reacher_trajectory_datasets.csv", index=False)
-    pd.DataFrame({"dataset": ["nn_d0"], "split": ["train"], "search_s": [1.0], "pybullet_s": [2.0]}).to_csv(
-        tables / "r1_reacher_trajectory_datasets_timing.csv", index=False)
+    with pytest.raises(FileNotFoundError, match="prov.json is missing"):
+        budget.primary_run(tmp_path)
     (tables / "r1_reacher_trajectory_datasets.csv.prov.json").write_text(json.dumps({"parameters": PRIMARY_PARAMS}))
-    table, timing, params = budget.primary_run(tmp_path)
-    assert params == PRIMARY_PARAMS and len(table) == 8 and timing.pybullet_s.iloc[0] == 2.0
+    table, params = budget.primary_run(tmp_path)
+    assert params == PRIMARY_PARAMS and len(table) == 8
 
 
 def test_budget_table_pools_stable_draws_over_all_draws():
@@ -84,14 +84,15 @@ def test_budget_table_needs_r1_60s_rows_of_every_class():
 
 def test_timing_table_sums_the_nn_datasets_against_the_goal():
     rows = [(n, s) for n in ("pid", *budget.NN_CLASSES) for s in trajectories.SPLITS]
-    primary = pd.DataFrame({"dataset": [r[0] for r in rows], "split": [r[1] for r in rows],
-                            "search_s": [1000.0] * 2 + [200.0] * 8, "pybullet_s": [50.0] * 10})
-    lowered = primary[primary.dataset != "pid"].assign(search_s=90.0)
-    t = budget.budget_timing_table(primary, PRIMARY_PARAMS, lowered, _params()).set_index("budget")
-    assert t.loc["r1/60 (primary)", "nn_data_s"] == 8 * 250.0        # PID's rows are not R1's NN data
-    assert not t.loc["r1/60 (primary)", "goal_met"]
-    assert t.loc["lowered", "nn_data_s"] == 8 * 140.0 and t.loc["lowered", "goal_met"]
-    assert t.loc["lowered", "popsize_x_generations"] == "32 x 50"
+    lowered = pd.DataFrame({"dataset": [r[0] for r in rows], "split": [r[1] for r in rows],
+                            "search_s": [1000.0] * 2 + [90.0] * 8, "pybullet_s": [50.0] * 10})
+    t = budget.budget_timing_table(lowered, _params())
+    assert list(t.dataset) == [*(n for n in budget.NN_CLASSES for _ in (0, 1)), "R1 NN data"]   # PID is not R1's NN data
+    total = t.iloc[-1]
+    assert total.total_s == 8 * 140.0 and total.goal_s == 1200 and total.goal_met
+    assert (t.popsize_x_generations == "32 x 50").all() and (t.goal_met.iloc[:-1] == "").all()
+    slow = budget.budget_timing_table(lowered.assign(search_s=200.0), _params())
+    assert slow.iloc[-1].total_s == 8 * 250.0 and not slow.iloc[-1].goal_met
 
 
 def test_lowered_datasets_share_r1_60s_seeds_and_clean_their_partial_files(tmp_path, monkeypatch):

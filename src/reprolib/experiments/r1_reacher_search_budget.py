@@ -9,12 +9,13 @@ shown. This stage shows it: it regenerates the same four classes with the same d
 starts from the same state and seeds the same CMA-ES run), the same stability rule and the same PyBullet
 ground truth (:func:`reprolib.experiments.r1_reacher_trajectories.generate`), under a lowered budget
 (paper profile: 32 x 50 = 1 600 rollouts, half the generations), and puts draws needed, stable shares,
-median cost and final distance beside r1/60's (:func:`budget_table`) and the wall seconds beside the goal
-(:func:`budget_timing_table`). r1/65 and every R1 claim keep reading r1/60's datasets.
+median cost and final distance beside r1/60's (:func:`budget_table`) and its wall seconds beside the goal
+(:func:`budget_timing_table`; r1/60's own are in its timing table and ``primary_nn_data_s``, not read here, so
+that a rerun of r1/60, whose timings always change, does not rerun this stage). r1/65 and every R1 claim keep
+reading r1/60's datasets.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 from typing import Annotated, Callable
@@ -29,7 +30,6 @@ from . import r1_reacher_trajectories as primary
 NN_CLASSES = ("nn_d0", "nn_d1", "nn_d3", "nn_d5")     # R1's NN data: the classes of the 20-minute goal
 DATA_DIR = "data/r1/reacher_trajectories_lowered_budget"
 PRIMARY_TABLE = "reports/tables/r1_reacher_trajectory_datasets.csv"
-PRIMARY_TIMING = "reports/tables/r1_reacher_trajectory_datasets_timing.csv"
 GOAL_S = 20 * 60                                        # the issue's goal for R1's NN data on 2 cores
 PAIRED = ("seed", "n_train", "n_test")                  # must equal r1/60's for draw k to be the same draw
 COMPARED = ("n_drawn", "share_stable_drawn", "share_stable_all_joints_drawn", "median_cost", "median_final_distance_m")
@@ -47,17 +47,16 @@ class ReacherSearchBudgetParams:
     output_root: str = "scratch"       # where r1/60 wrote its tables; the DVC stage passes the project root
 
 
-def primary_run(root: Path | str) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
-    """r1/60's datasets table, its timing table and the parameters it ran with (its provenance); a clear
-    error if r1/60 has not run into ``root``."""
-    root = Path(root)
-    table, timing = root / PRIMARY_TABLE, root / PRIMARY_TIMING
+def primary_run(root: Path | str) -> tuple[pd.DataFrame, dict]:
+    """r1/60's datasets table and the parameters it ran with (its provenance); a clear error if r1/60 has not
+    run into ``root``."""
+    table = Path(root) / PRIMARY_TABLE
     prov = table.with_name(table.name + ".prov.json")
-    for path in (table, timing, prov):
+    for path in (table, prov):
         if not path.exists():
             raise FileNotFoundError(f"{path} is missing: run notebooks/r1/60_reacher_trajectories.ipynb into "
                                     f"output_root={str(root)!r} first")
-    return pd.read_csv(table), pd.read_csv(timing), json.loads(prov.read_text())["parameters"]
+    return pd.read_csv(table), json.loads(prov.read_text())["parameters"]
 
 
 def check_paired(params: ReacherSearchBudgetParams, primary_params: dict) -> None:
@@ -110,10 +109,6 @@ def _stable(share: pd.Series, drawn: pd.Series) -> float:
     return float(np.rint(share * drawn).sum())
 
 
-def _budget(p) -> str:
-    return f"{p['popsize']} x {p['max_iter']}"
-
-
 def budget_table(primary_table: pd.DataFrame, primary_params: dict, lowered: pd.DataFrame,
                  params: ReacherSearchBudgetParams) -> pd.DataFrame:
     """Per class and split, then pooled over :data:`NN_CLASSES` (row ``R1 NN data``): :data:`COMPARED` under
@@ -145,19 +140,16 @@ def budget_table(primary_table: pd.DataFrame, primary_params: dict, lowered: pd.
     return out
 
 
-def budget_timing_table(primary_timing: pd.DataFrame, primary_params: dict, lowered_timing: pd.DataFrame,
-                        params: ReacherSearchBudgetParams) -> pd.DataFrame:
-    """Wall seconds (searches, PyBullet re-simulation, total) of R1's NN data under each budget, with the
-    20-minute goal: one row per budget (r1/60's from its last run's timing table)."""
-    rows = []
-    sides = (("r1/60 (primary)", primary_params, primary_timing), ("lowered", dataclasses.asdict(params), lowered_timing))
-    for label, p, t in sides:
-        t = t[t.dataset.isin(NN_CLASSES)]
-        search, pyb = float(t.search_s.sum()), float(t.pybullet_s.sum())
-        rows.append({"budget": label, "popsize_x_generations": _budget(p), "rollouts_per_policy":
-                     p["popsize"] * p["max_iter"], "search_s": round(search, 2), "pybullet_s": round(pyb, 2),
-                     "nn_data_s": round(search + pyb, 2), "goal_s": GOAL_S, "goal_met": search + pyb <= GOAL_S})
-    return pd.DataFrame(rows)
+def budget_timing_table(lowered_timing: pd.DataFrame, params: ReacherSearchBudgetParams) -> pd.DataFrame:
+    """Wall seconds (searches, PyBullet re-simulation, total) of R1's NN data under the lowered budget, per
+    dataset and summed (row ``R1 NN data``, with the 20-minute goal)."""
+    t = lowered_timing[lowered_timing.dataset.isin(NN_CLASSES)].assign(total_s=lambda d: d.search_s + d.pybullet_s)
+    total = {"dataset": "R1 NN data", "split": "both", **{c: t[c].sum() for c in ("search_s", "pybullet_s", "total_s")}}
+    out = pd.concat([t, pd.DataFrame([total])], ignore_index=True).round({"search_s": 2, "pybullet_s": 2, "total_s": 2})
+    out.insert(2, "popsize_x_generations", f"{params.popsize} x {params.max_iter}")
+    out["goal_s"] = [""] * len(t) + [GOAL_S]          # the goal is for the sum only
+    out["goal_met"] = [""] * len(t) + [bool(total["total_s"] <= GOAL_S)]
+    return out
 
 
 def metrics(table: pd.DataFrame) -> dict:

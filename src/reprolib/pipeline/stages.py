@@ -151,8 +151,7 @@ _PRIMARY: tuple[Stage, ...] = (
     Stage(
         "r1_62_reacher_search_budget",
         notebook="notebooks/r1/62_reacher_search_budget.ipynb",
-        inputs=("reports/tables/r1_reacher_trajectory_datasets.csv",
-                "reports/tables/r1_reacher_trajectory_datasets_timing.csv"),
+        inputs=("reports/tables/r1_reacher_trajectory_datasets.csv",),
         data=("data/r1/reacher_trajectories_lowered_budget",),
         tables=("r1_reacher_search_budget",),
         timing_tables=("r1_reacher_search_budget_timing",),
