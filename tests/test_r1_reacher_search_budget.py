@@ -87,7 +87,8 @@ def test_timing_table_sums_the_nn_datasets_against_the_goal():
     lowered = pd.DataFrame({"dataset": [r[0] for r in rows], "split": [r[1] for r in rows],
                             "search_s": [1000.0] * 2 + [90.0] * 8, "pybullet_s": [50.0] * 10})
     t = budget.budget_timing_table(lowered, _params())
-    assert list(t.dataset) == [*(n for n in budget.NN_CLASSES for _ in (0, 1)), "R1 NN data"]   # PID is not R1's NN data
+    # PID is not R1's NN data
+    assert list(t.dataset) == [*(n for n in budget.NN_CLASSES for _ in (0, 1)), "R1 NN data"]
     total = t.iloc[-1]
     assert total.total_s == 8 * 140.0 and total.goal_s == 1200 and total.goal_met
     assert (t.popsize_x_generations == "32 x 50").all() and (t.goal_met.iloc[:-1] == "").all()
