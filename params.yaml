@@ -80,8 +80,9 @@ r1_62_reacher_search_budget:
   seed: 0                  # r1/60's (checked: the same draws)
   n_train: 100             # r1/60's (checked)
   n_test: 100
-  popsize: 32              # the lowered budget: half r1/60's generations (32 x 50 = 1600 rollouts per policy)
-  max_iter: 50
+  popsize: 32              # the lowered budget: a quarter of r1/60's generations (32 x 25 = 800 rollouts per policy);
+                           # 32 x 50 (commit bdbe71b, run beside a test job) kept the stable share, its 1600 s missed the goal
+  max_iter: 25
   chunk_size: 50
   n_workers: 2
 

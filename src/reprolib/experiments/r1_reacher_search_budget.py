@@ -8,7 +8,8 @@ goal of the reacher issue, which allows a lower budget if its effect on the shar
 shown. This stage shows it: it regenerates the same four classes with the same dataset seeds (so draw k
 starts from the same state and seeds the same CMA-ES run), the same stability rule and the same PyBullet
 ground truth (:func:`reprolib.experiments.r1_reacher_trajectories.generate`), under a lowered budget
-(paper profile: 32 x 50 = 1 600 rollouts, half the generations), and puts draws needed, stable shares,
+(paper profile: 32 x 25 = 800 rollouts, a quarter of the generations; an earlier run at 32 x 50 kept the stable
+share but missed the goal), and puts draws needed, stable shares,
 median cost and final distance beside r1/60's (:func:`budget_table`) and its wall seconds beside the goal
 (:func:`budget_timing_table`; r1/60's own are in its timing table and ``primary_nn_data_s``, not read here, so
 that a rerun of r1/60, whose timings always change, does not rerun this stage). r1/65 and every R1 claim keep
@@ -41,7 +42,7 @@ class ReacherSearchBudgetParams:
     n_train: PositiveInt = 3           # r1/60's counts (checked); paper 100
     n_test: PositiveInt = 3
     popsize: Annotated[int, Field(ge=2)] = 32   # CMA-ES population of the lowered budget
-    max_iter: PositiveInt = 2          # its generations at most; paper profile 50 (r1/60: 100)
+    max_iter: PositiveInt = 2          # its generations at most; paper profile 25 (r1/60: 100)
     chunk_size: PositiveInt = 50       # CMA-ES runs stepped in lockstep
     n_workers: PositiveInt = 2         # processes for independent CMA-ES chunks
     output_root: str = "scratch"       # where r1/60 wrote its tables; the DVC stage passes the project root
