@@ -1,6 +1,7 @@
 """R1 reacher stages (notebooks r1/60 and r1/65): class names, seeds, the partial-dataset cache, the
 limit and closed-loop helpers. (The notebooks themselves run with quick parameters in test_quick_pipeline.)"""
 import dataclasses
+import pickle
 
 import numpy as np
 import pytest
@@ -44,6 +45,26 @@ def test_finished_datasets_are_reused_from_the_partial_folder(tmp_path):
     assert record == record_again
     other = dataclasses.replace(params, seed=1)
     assert trajectories.partial_file(other, "pid", "train") != path
+
+
+def test_datasets_do_not_depend_on_how_the_work_is_split(tmp_path, monkeypatch):
+    """generate_classes draws each dataset in one task, its CMA-ES runs in one lockstep chunk; generate with
+    n_workers=2 splits the same draws into chunks over processes (here in-process, the serial backend): the same
+    arrays. The parameters reach the workers pickled."""
+    monkeypatch.setenv("REPROLIB_EXECUTOR", "serial")
+    kw = dict(n_train=2, n_test=1, popsize=4, max_iter=2, extra_classes=False)
+    params = trajectories.ReacherTrajectoriesParams(**kw, n_workers=2, output_root=str(tmp_path / "tasks"))
+    assert pickle.loads(pickle.dumps(params)) == params
+    saved = []
+    data, rows, timing, wall_s = trajectories.generate_classes(params, ["nn_d0"], lambda rel, ds: saved.append(rel))
+    assert saved == [f"{trajectories.DATA_DIR}/nn_d0_train.npz", f"{trajectories.DATA_DIR}/nn_d0_test.npz"]
+    assert [(r["dataset"], r["split"]) for r in rows] == [(t["dataset"], t["split"]) for t in timing]
+    assert wall_s >= 0 and all(t["search_s"] >= 0 for t in timing)
+    chunked = dataclasses.replace(params, chunk_size=1, output_root=str(tmp_path / "chunks"))
+    for split in trajectories.SPLITS:
+        ds, _ = trajectories.generate(chunked, "nn_d0", split)
+        for key in ("theta", "starts", "states", "q", "actions", "cost"):
+            np.testing.assert_array_equal(ds[key], data["nn_d0"][split][key])
 
 
 def test_resting_on_limit():

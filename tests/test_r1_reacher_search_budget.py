@@ -82,24 +82,27 @@ def test_budget_table_needs_r1_60s_rows_of_every_class():
         budget.budget_table(primary[primary.dataset != "nn_d5"], PRIMARY_PARAMS, primary, _params())
 
 
-def test_timing_table_sums_the_nn_datasets_against_the_goal():
+def test_timing_table_sums_the_nn_datasets_and_sets_the_wall_clock_against_the_goal():
     rows = [(n, s) for n in ("pid", *budget.NN_CLASSES) for s in trajectories.SPLITS]
     lowered = pd.DataFrame({"dataset": [r[0] for r in rows], "split": [r[1] for r in rows],
                             "search_s": [1000.0] * 2 + [90.0] * 8, "pybullet_s": [50.0] * 10})
-    t = budget.budget_timing_table(lowered, _params())
+    t = budget.budget_timing_table(lowered, 600.0, _params())
     # PID is not R1's NN data
     assert list(t.dataset) == [*(n for n in budget.NN_CLASSES for _ in (0, 1)), "R1 NN data"]
     total = t.iloc[-1]
-    assert total.total_s == 8 * 140.0 and total.goal_s == 1200 and total.goal_met
+    assert total.total_s == 8 * 140.0 and total.wall_s == 600.0 and total.goal_s == 1200 and total.goal_met
     assert (t.popsize_x_generations == "32 x 50").all() and (t.goal_met.iloc[:-1] == "").all()
-    slow = budget.budget_timing_table(lowered.assign(search_s=200.0), _params())
-    assert slow.iloc[-1].total_s == 8 * 250.0 and not slow.iloc[-1].goal_met
+    assert (t.wall_s.iloc[:-1] == "").all()
+    # the goal reads the batch's wall clock, not the summed one-worker seconds
+    slow = budget.budget_timing_table(lowered, 1200.5, _params())
+    assert slow.iloc[-1].total_s == 8 * 140.0 and not slow.iloc[-1].goal_met
 
 
 def test_lowered_datasets_share_r1_60s_seeds_and_clean_their_partial_files(tmp_path, monkeypatch):
     seen = []
 
-    def fake_generate(rt_params, name, split):
+    def fake_generate(rt_params, name, split, n_workers=None, progress=True):
+        assert n_workers == 1        # a whole dataset per task
         seen.append((rt_params.popsize, rt_params.max_iter, trajectories.class_seed(rt_params.seed, name, split)))
         path = trajectories.partial_file(rt_params, name, split)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -111,9 +114,11 @@ def test_lowered_datasets_share_r1_60s_seeds_and_clean_their_partial_files(tmp_p
         return ds, {"n_drawn": 2 * n, "n_stable": n, "n_stable_all_joints": 0, "search_s": 1.0, "pybullet_s": 0.5}
 
     monkeypatch.setattr(trajectories, "generate", fake_generate)
+    monkeypatch.setenv("REPROLIB_EXECUTOR", "serial")     # the datasets' tasks in this process, where the fake is
     saved = []
     params = budget.ReacherSearchBudgetParams(n_train=2, n_test=1, max_iter=2, output_root=str(tmp_path))
-    data, table, timing = budget.generate_lowered(params, lambda rel, ds: saved.append(rel))
+    data, table, timing, wall_s = budget.generate_lowered(params, lambda rel, ds: saved.append(rel))
+    assert wall_s >= 0
     assert saved == [f"{budget.DATA_DIR}/{n}_{s}.npz" for n in budget.NN_CLASSES for s in trajectories.SPLITS]
     assert [s[2] for s in seen] == [trajectories.class_seed(0, n, s) for n in budget.NN_CLASSES
                                     for s in trajectories.SPLITS]

@@ -28,7 +28,7 @@ from pydantic import Field, NonNegativeInt, PositiveInt
 from ..pipeline.params import notebook_params
 from . import r1_reacher_trajectories as primary
 
-NN_CLASSES = ("nn_d0", "nn_d1", "nn_d3", "nn_d5")     # R1's NN data: the classes of the 20-minute goal
+NN_CLASSES = primary.NN_DATA_CLASSES                   # R1's NN data: the classes of the 20-minute goal
 DATA_DIR = "data/r1/reacher_trajectories_lowered_budget"
 PRIMARY_TABLE = "reports/tables/r1_reacher_trajectory_datasets.csv"
 GOAL_S = 20 * 60                                        # the issue's goal for R1's NN data on 2 cores
@@ -82,26 +82,20 @@ def trajectory_params(params: ReacherSearchBudgetParams) -> primary.ReacherTraje
 
 
 def generate_lowered(params: ReacherSearchBudgetParams, save: Callable[[str, dict], object]
-                     ) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
-    """Both splits of :data:`NN_CLASSES` under the lowered budget, each passed to ``save(relative_path,
-    dataset)``: the datasets, their rows of r1/60's datasets table and the timing rows (s). Resumable as r1/60
-    (its partial folder, files named after the budget); this stage's partial files are removed at the end."""
+                     ) -> tuple[dict, pd.DataFrame, pd.DataFrame, float]:
+    """Both splits of :data:`NN_CLASSES` under the lowered budget, as r1/60 draws them
+    (:func:`~reprolib.experiments.r1_reacher_trajectories.generate_classes`), each passed to ``save(relative_path,
+    dataset)``: the datasets, their rows of r1/60's datasets table, the timing rows (one worker's seconds per
+    dataset) and the batch's wall seconds. Resumable as r1/60 (its partial folder, files named after the budget);
+    this stage's partial files are removed at the end."""
     rt_params = trajectory_params(params)
-    data, rows, timing, partial = {}, [], [], []
+    data, rows, timing, wall_s = primary.generate_classes(rt_params, NN_CLASSES, save, DATA_DIR)
     for name in NN_CLASSES:
-        data[name] = {}
         for split in primary.SPLITS:
-            ds, record = primary.generate(rt_params, name, split)
-            partial.append(primary.partial_file(rt_params, name, split))
-            save(f"{DATA_DIR}/{name}_{split}.npz", ds)
-            data[name][split] = ds
-            rows.append(primary.dataset_row(name, split, ds, record))
-            timing.append({"dataset": name, "split": split, "search_s": round(record["search_s"], 2),
-                           "pybullet_s": round(record["pybullet_s"], 2)})
-    for path in partial:
-        path.unlink(missing_ok=True)
-        path.with_suffix(".json").unlink(missing_ok=True)
-    return data, pd.DataFrame(rows), pd.DataFrame(timing)
+            path = primary.partial_file(rt_params, name, split)
+            path.unlink(missing_ok=True)
+            path.with_suffix(".json").unlink(missing_ok=True)
+    return data, pd.DataFrame(rows), pd.DataFrame(timing), wall_s
 
 
 def _stable(share: pd.Series, drawn: pd.Series) -> float:
@@ -141,15 +135,17 @@ def budget_table(primary_table: pd.DataFrame, primary_params: dict, lowered: pd.
     return out
 
 
-def budget_timing_table(lowered_timing: pd.DataFrame, params: ReacherSearchBudgetParams) -> pd.DataFrame:
-    """Wall seconds (searches, PyBullet re-simulation, total) of R1's NN data under the lowered budget, per
-    dataset and summed (row ``R1 NN data``, with the 20-minute goal)."""
+def budget_timing_table(lowered_timing: pd.DataFrame, wall_s: float, params: ReacherSearchBudgetParams) -> pd.DataFrame:
+    """Seconds of R1's NN data under the lowered budget: per dataset one worker's searches, PyBullet re-simulation
+    and their sum (the datasets run in parallel, one per CPU), and row ``R1 NN data``: those summed, and the
+    batch's wall seconds ``wall_s`` beside the 20-minute goal."""
     t = lowered_timing[lowered_timing.dataset.isin(NN_CLASSES)].assign(total_s=lambda d: d.search_s + d.pybullet_s)
     total = {"dataset": "R1 NN data", "split": "both", **{c: t[c].sum() for c in ("search_s", "pybullet_s", "total_s")}}
     out = pd.concat([t, pd.DataFrame([total])], ignore_index=True).round({"search_s": 2, "pybullet_s": 2, "total_s": 2})
     out.insert(2, "popsize_x_generations", f"{params.popsize} x {params.max_iter}")
-    out["goal_s"] = [""] * len(t) + [GOAL_S]          # the goal is for the sum only
-    out["goal_met"] = [""] * len(t) + [bool(total["total_s"] <= GOAL_S)]
+    out["wall_s"] = [""] * len(t) + [round(float(wall_s), 2)]     # the goal is for the batch's wall clock only
+    out["goal_s"] = [""] * len(t) + [GOAL_S]
+    out["goal_met"] = [""] * len(t) + [bool(wall_s <= GOAL_S)]
     return out
 
 

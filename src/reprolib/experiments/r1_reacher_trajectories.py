@@ -22,6 +22,7 @@ import hashlib
 import json
 import shutil
 import sys
+import time
 from pathlib import Path
 from typing import Annotated, Callable
 
@@ -30,6 +31,7 @@ import pandas as pd
 from pydantic import Field, NonNegativeInt, PositiveInt
 
 from ..envs.reacher import JOINT_LOWER, JOINT_UPPER, N_JOINTS
+from ..pipeline.executor import run_tasks
 from ..pipeline.params import notebook_params
 from ..policies import reacher_trajectories as rt
 
@@ -37,6 +39,7 @@ SPLITS = ("train", "test")
 PRIMARY_CLASSES = ("pid", "nn_d0", "nn_d1", "nn_d3", "nn_d5")
 EXTRA_CLASSES = ("pid_cos_q", "nn5_d1")
 CLASSES = PRIMARY_CLASSES + EXTRA_CLASSES
+NN_DATA_CLASSES = ("nn_d0", "nn_d1", "nn_d3", "nn_d5")   # R1's NN data: the reacher issue's 20-minute goal
 DATA_DIR = "data/r1/reacher_trajectories"
 PARTIAL = "data/.partial/r1_reacher"
 Q_DOT = slice(13, 18)     # q_dot in R1's 21-dim state [cos q, sin q, goal, q_dot, goal - tip]
@@ -53,7 +56,7 @@ class ReacherTrajectoriesParams:
     popsize: Annotated[int, Field(ge=2)] = 32   # CMA-ES population (the cartpole's)
     max_iter: PositiveInt = 4          # CMA-ES generations at most (paper profile: 100, the cartpole's)
     chunk_size: PositiveInt = 50       # CMA-ES runs stepped in lockstep (one batched rollout per generation)
-    n_workers: PositiveInt = 2         # processes for independent CMA-ES chunks
+    n_workers: PositiveInt = 2         # > 1: datasets in parallel, one per CPU (1: one after another, in this process)
     extra_classes: bool = True         # also the declared extra rows pid_cos_q and nn5_d1
     output_root: str = "scratch"       # "." in the DVC stage; interactive runs never overwrite data/
 
@@ -93,15 +96,18 @@ def partial_file(params: ReacherTrajectoriesParams, name: str, split: str) -> Pa
     return Path(params.output_root) / PARTIAL / f"{name}_{split}_{key.hexdigest()[:16]}.npz"
 
 
-def generate(params: ReacherTrajectoriesParams, name: str, split: str) -> tuple[dict, dict]:
-    """One dataset and its draw record (reused from the partial folder when finished before)."""
+def generate(params: ReacherTrajectoriesParams, name: str, split: str, n_workers: int | None = None,
+             progress: bool = True) -> tuple[dict, dict]:
+    """One dataset and its draw record (reused from the partial folder when finished before); its CMA-ES chunks
+    and PyBullet re-rolls over ``n_workers`` processes (default ``params.n_workers``; the data do not depend on it)."""
     path = partial_file(params, name, split)
     record_path = path.with_suffix(".json")
     if path.exists() and record_path.exists():
         return rt.load_dataset(path), json.loads(record_path.read_text())
     policy, depth = class_spec(name)
     n = params.n_train if split == "train" else params.n_test
-    ds, record = rt.generate_dataset(policy, depth, n, class_seed(params.seed, name, split), n_workers=params.n_workers,
+    ds, record = rt.generate_dataset(policy, depth, n, class_seed(params.seed, name, split),
+                                     n_workers=params.n_workers if n_workers is None else n_workers, progress=progress,
                                      **_search(params, name))
     rt.save_dataset(path, ds)
     tmp = record_path.with_suffix(".json.tmp")
@@ -137,22 +143,61 @@ def dataset_row(name: str, split: str, ds: dict, record: dict) -> dict:
     return row
 
 
-def generate_datasets(params: ReacherTrajectoriesParams, save: Callable[[str, dict], object]
-                      ) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
-    """Generate and ``save(relative_path, dataset)`` both splits of every class; the datasets, their
-    table (:func:`dataset_row`) and the timing table (search and PyBullet wall clock, s)."""
+def _generate_task(spec: tuple) -> tuple[dict, dict]:
+    """One executor task of :func:`generate_classes`: a whole dataset in one worker (top level, so workers can
+    import it)."""
+    params, name, split = spec
+    return generate(params, name, split, n_workers=1, progress=False)
+
+
+def generate_classes(params: ReacherTrajectoriesParams, names, save: Callable[[str, dict], object],
+                     data_dir: str = DATA_DIR) -> tuple[dict, list[dict], list[dict], float]:
+    """Both splits of each class in ``names``, each passed to ``save(relative_path, dataset)`` under ``data_dir``:
+    the datasets, their :func:`dataset_row` rows, timing rows (s) and the wall seconds of the whole batch.
+
+    One dataset per executor task, the datasets in parallel (``params.n_workers`` > 1; one CPU each), each one
+    drawn round after round in its own worker. Parallel chunks within a dataset would start a fresh process pool
+    per draw round, for the searches and again for the PyBullet re-rolls: about 4-5 rounds per NN dataset, and each
+    search pool paid its imports (cma alone pulls in scipy.stats and matplotlib) and compiled the limit-step
+    kernel anew, about 11 s a round measured beside another job, against 0.08 s for the same tiny round in a warm
+    process. The data do not depend on the split of the work (tested). Timing rows: one worker's seconds per
+    dataset (``search_s``, ``pybullet_s``).
+    """
+    specs = [(params, name, split) for name in names for split in SPLITS]
+    start = time.perf_counter()
+    if params.n_workers == 1 or len(specs) == 1:
+        results = [generate(*spec, n_workers=1) for spec in specs]
+    else:
+        results = run_tasks(_generate_task, specs, cpus_per_task=1, desc="reacher datasets")
+    wall_s = time.perf_counter() - start
     data, rows, timing = {}, [], []
-    for name in classes(params):
-        data[name] = {}
-        for split in SPLITS:
-            ds, record = generate(params, name, split)
-            save(f"{DATA_DIR}/{name}_{split}.npz", ds)
-            data[name][split] = ds
-            rows.append(dataset_row(name, split, ds, record))
-            timing.append({"dataset": name, "split": split, "search_s": round(record["search_s"], 2),
-                           "pybullet_s": round(record["pybullet_s"], 2)})
+    for (_, name, split), (ds, record) in zip(specs, results):
+        save(f"{data_dir}/{name}_{split}.npz", ds)
+        data.setdefault(name, {})[split] = ds
+        rows.append(dataset_row(name, split, ds, record))
+        timing.append({"dataset": name, "split": split, "search_s": round(record["search_s"], 2),
+                       "pybullet_s": round(record["pybullet_s"], 2)})
+    return data, rows, timing, wall_s
+
+
+def generate_datasets(params: ReacherTrajectoriesParams, save: Callable[[str, dict], object]
+                      ) -> tuple[dict, pd.DataFrame, pd.DataFrame, dict]:
+    """Generate and ``save(relative_path, dataset)`` both splits of every class (:func:`generate_classes`): the
+    datasets, their table (:func:`dataset_row`), the timing table (per dataset, one worker's seconds) and the wall
+    seconds of two batches, ``nn_data`` (:data:`NN_DATA_CLASSES`, R1's NN data) and ``other`` (the rest)."""
+    names = classes(params)
+    data, rows, timing, walls = {}, [], [], {}
+    for batch, batch_names in (("nn_data", [n for n in names if n in NN_DATA_CLASSES]),
+                               ("other", [n for n in names if n not in NN_DATA_CLASSES])):
+        d, r, t, walls[batch] = generate_classes(params, batch_names, save)
+        data.update(d)
+        rows += r
+        timing += t
+    order = {name: i for i, name in enumerate(names)}          # the tables in class order
+    rows.sort(key=lambda row: (order[row["dataset"]], SPLITS.index(row["split"])))
+    timing.sort(key=lambda row: (order[row["dataset"]], SPLITS.index(row["split"])))
     shutil.rmtree(Path(params.output_root) / PARTIAL, ignore_errors=True)
-    return data, pd.DataFrame(rows), pd.DataFrame(timing)
+    return {n: data[n] for n in names}, pd.DataFrame(rows), pd.DataFrame(timing), walls
 
 
 def load_split(root: Path | str, name: str, split: str) -> dict:
