@@ -44,7 +44,7 @@ class ReacherSearchBudgetParams:
     popsize: Annotated[int, Field(ge=2)] = 32   # CMA-ES population of the lowered budget
     max_iter: PositiveInt = 2          # its generations at most; paper profile 25 (r1/60: 100)
     chunk_size: PositiveInt = 50       # CMA-ES runs stepped in lockstep
-    n_workers: PositiveInt = 2         # processes for independent CMA-ES chunks
+    n_workers: PositiveInt = 2         # > 1: datasets in parallel, one per CPU (1: one after another, in this process)
     output_root: str = "scratch"       # where r1/60 wrote its tables; the DVC stage passes the project root
 
 
