@@ -7,7 +7,7 @@ test stable trajectories each -- took 33 min on the 2 cores (``primary_nn_data_s
 goal of the reacher issue, which allows a lower budget if its effect on the share of stable policies is
 shown. This stage shows it: it regenerates the same four classes with the same dataset seeds (so draw k
 starts from the same state and seeds the same CMA-ES run), the same stability rule and the same PyBullet
-ground truth (:func:`reprolib.experiments.r1_reacher_trajectories.generate`), under a lowered budget
+ground truth (:func:`reprolib.experiments.r1_reacher_trajectories.generate_classes`), under a lowered budget
 (paper profile: 32 x 25 = 800 rollouts, a quarter of the generations; an earlier run at 32 x 50 kept the stable
 share but missed the goal), and puts draws needed, stable shares,
 median cost and final distance beside r1/60's (:func:`budget_table`) and its wall seconds beside the goal

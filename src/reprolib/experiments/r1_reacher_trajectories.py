@@ -193,9 +193,9 @@ def generate_datasets(params: ReacherTrajectoriesParams, save: Callable[[str, di
         data.update(d)
         rows += r
         timing += t
-    order = {name: i for i, name in enumerate(names)}          # the tables in class order
-    rows.sort(key=lambda row: (order[row["dataset"]], SPLITS.index(row["split"])))
-    timing.sort(key=lambda row: (order[row["dataset"]], SPLITS.index(row["split"])))
+    order = {name: i for i, name in enumerate(names)}          # the tables in class order (stable sort: splits stay)
+    rows.sort(key=lambda row: order[row["dataset"]])
+    timing.sort(key=lambda row: order[row["dataset"]])
     shutil.rmtree(Path(params.output_root) / PARTIAL, ignore_errors=True)
     return {n: data[n] for n in names}, pd.DataFrame(rows), pd.DataFrame(timing), walls
 
