@@ -77,9 +77,9 @@ def new_layout(params: ReacherTrajectoriesParams, names):
 
 
 def main(names, n: int, popsize: int, generations: int, workers: int, seed: int, root: str):
-    unknown = [c for c in names if c not in CLASSES or not c.startswith("nn")]
-    if unknown:
-        raise SystemExit(f"unknown NN classes {unknown}; allowed: {', '.join(c for c in CLASSES if c.startswith('nn'))}")
+    allowed = [c for c in CLASSES if c.startswith("nn")]      # the searched classes: the layouts differ only there
+    if not names or any(c not in allowed for c in names):
+        raise SystemExit(f"--classes must name NN classes; got {list(names)}; allowed: {', '.join(allowed)}")
     if n < 1 or popsize < 2 or generations < 1 or workers < 2:
         raise SystemExit(f"need n >= 1, popsize >= 2, generations >= 1, workers >= 2; got n={n}, popsize={popsize}, "
                          f"generations={generations}, workers={workers}")
