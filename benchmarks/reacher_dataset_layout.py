@@ -14,8 +14,8 @@ the split of the work), the CPU model and the load average. Both layouts draw th
 seed, class seeds, ``--popsize`` x ``--generations``), into their own temporary folders, so neither reuses the
 other's finished datasets; a tiny warm-up dataset first fills numba's disk cache for both.
 
-Run it alone: ``python benchmarks/reacher_dataset_layout.py`` (2 NN datasets of 100 at 32 x 25, about 15 min on
-2 cores; the issue's timings are of the whole batch, r1/62's ``lowered_nn_data_s``).
+Run it alone: ``python benchmarks/reacher_dataset_layout.py`` (2 NN datasets of 100 at 32 x 25, about 5 min on
+2 cores of the 2026-12-24 evening host, 3-4x more on a slow one; the issue's timings are of the whole batch, r1/62's ``lowered_nn_data_s``).
 """
 from __future__ import annotations
 
