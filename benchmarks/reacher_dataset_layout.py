@@ -15,7 +15,8 @@ seed, class seeds, ``--popsize`` x ``--generations``), into their own temporary 
 other's finished datasets; a tiny warm-up dataset first fills numba's disk cache for both.
 
 Run it alone: ``python benchmarks/reacher_dataset_layout.py`` (2 NN datasets of 100 at 32 x 25, about 5 min on
-2 cores of the 2026-12-24 evening host, 3-4x more on a slow one; the issue's timings are of the whole batch, r1/62's ``lowered_nn_data_s``).
+the 2 cores of the 2026-12-24 evening host, 3-4x more on a slow one). The reacher issue's 20-minute goal reads the
+whole batch instead, r1/62's ``lowered_nn_data_s``.
 """
 from __future__ import annotations
 
@@ -57,7 +58,8 @@ def same_arrays(a: dict, b: dict) -> bool:
 
 
 def old_layout(params: ReacherTrajectoriesParams, names, workers: int):
-    """The datasets one after another, each round's chunks over ``workers`` fresh processes: datasets, timing, wall s."""
+    """The datasets one after another, each round's chunks over ``workers`` fresh processes: datasets, timing and
+    wall seconds."""
     start, data, timing = time.perf_counter(), {}, []
     for name in names:
         for split in SPLITS:
