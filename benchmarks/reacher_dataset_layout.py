@@ -32,8 +32,8 @@ from reprolib.experiments.r1_reacher_trajectories import (
     CLASSES,
     SPLITS,
     ReacherTrajectoriesParams,
-    generate,
     class_spec,
+    generate,
     generate_classes,
 )
 from reprolib.policies.reacher_trajectories import search_nn_policies
@@ -87,10 +87,10 @@ def main(names, n: int, popsize: int, generations: int, workers: int, seed: int,
                          f"generations={generations}, workers={workers}")
     n_datasets = len(names) * len(SPLITS)
     with tempfile.TemporaryDirectory() as tmp:
-        def params(folder: str, **kw) -> ReacherTrajectoriesParams:
-            settings = dict(seed=seed, n_train=n, n_test=n, popsize=popsize, max_iter=generations,
-                            n_workers=workers, extra_classes=False, output_root=os.path.join(tmp, folder))
-            return ReacherTrajectoriesParams(**{**settings, **kw})
+        def params(folder: str) -> ReacherTrajectoriesParams:
+            return ReacherTrajectoriesParams(seed=seed, n_train=n, n_test=n, popsize=popsize, max_iter=generations,
+                                             n_workers=workers, extra_classes=False,
+                                             output_root=os.path.join(tmp, folder))
 
         policy, depth = class_spec(names[0])
         search_nn_policies(policy, depth, [seed], popsize=4, max_iter=1)      # fills numba's disk cache
@@ -100,17 +100,18 @@ def main(names, n: int, popsize: int, generations: int, workers: int, seed: int,
         new, new_timing, new_wall = new_layout(params("new"), names)
         print(f"new layout: {new_wall:.0f} s", flush=True)
     identical = all(same_arrays(old[key], new[key]) for key in old)
+    cpu = cpu_model()
     path = write_benchmark(
         "reacher_dataset_layout", "datasets/h", 3600 * n_datasets / new_wall, 3600 * n_datasets / old_wall,
         goal=1.0, root=root, classes=list(names), n_per_dataset=n, popsize=popsize, generations=generations,
         workers=workers, seed=seed, new_layout_wall_s=new_wall, old_layout_wall_s=old_wall,
         new_layout_timing=new_timing, old_layout_timing=old_timing, identical_arrays=identical,
-        cpu_model=cpu_model(), cpu_count=os.cpu_count(), load_average_before=load_before,
+        cpu_model=cpu, cpu_count=os.cpu_count(), load_average_before=load_before,
         load_average_after=list(os.getloadavg()),
         note="run alone on the machine; new-layout seconds per dataset are one worker's, old-layout ones the "
              "dataset's wall clock over all workers")
     print(f"old / new wall {old_wall / new_wall:.2f}x ({old_wall:.0f} s against {new_wall:.0f} s); "
-          f"identical arrays: {identical}; {cpu_model()}")
+          f"identical arrays: {identical}; {cpu}")
     print(path)
     if not identical:
         raise SystemExit("the two layouts gave different datasets: the data must not depend on the split of the work")
